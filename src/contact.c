@@ -1,0 +1,256 @@
+/* Cell lists, the Verlet neighbour list and the contact forces.
+ *
+ * Ordering. On a rebuild the owned grains are sorted by the key
+ * (global cell index, id) and all local grains (owned and ghosts) are binned
+ * in the same key order. The half list pairs each grain only with grains
+ * later in key order, skipping ghost-ghost pairs, and the force loop walks the
+ * grains in key order. Every pair force is computed by the same expression on
+ * every rank that holds it, and the contributions to each owned grain are
+ * added in the same sequence whatever the decomposition: runs on any number of
+ * ranks give bit-identical trajectories. Forces on ghosts are discarded
+ * ("newton off" across ranks), so nothing is sent back.
+ */
+#include "grit.h"
+
+PetscErrorCode GritContactSetUp(GritContact *ct, const GritParams *par, const GritDomain *dom)
+{
+  PetscFunctionBeginUser;
+  ct->ncx = PetscMax(1, (PetscInt)PetscFloorReal(par->W / ct->rc));
+  ct->ncy = PetscMax(1, (PetscInt)PetscFloorReal(par->H / ct->rc));
+  ct->cw  = par->W / ct->ncx;
+  ct->ch  = par->H / ct->ncy;
+  {
+    const PetscReal x0 = PetscMax(0, dom->xlo - ct->rc), x1 = PetscMin(par->W, dom->xhi + ct->rc);
+    const PetscReal y0 = PetscMax(0, dom->ylo - ct->rc), y1 = PetscMin(par->H, dom->yhi + ct->rc);
+    ct->cx0 = PetscMin(ct->ncx - 1, (PetscInt)(x0 / ct->cw));
+    ct->cy0 = PetscMin(ct->ncy - 1, (PetscInt)(y0 / ct->ch));
+    ct->lcx = PetscMin(ct->ncx - 1, (PetscInt)(x1 / ct->cw)) - ct->cx0 + 1;
+    ct->lcy = PetscMin(ct->ncy - 1, (PetscInt)(y1 / ct->ch)) - ct->cy0 + 1;
+  }
+  PetscCall(PetscMalloc1(ct->lcx * ct->lcy + 1, &ct->cellstart));
+  ct->cellcap = ct->lcx * ct->lcy + 1;
+  PetscCall(PetscLogEventRegister("GritContacts", DM_CLASSID, &ct->ev_force));
+  PetscCall(PetscLogEventRegister("GritNeighList", DM_CLASSID, &ct->ev_list));
+  PetscCall(PetscLogEventRegister("GritIntegrate", DM_CLASSID, &ct->ev_integrate));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode EnsureSort(GritContact *ct, PetscInt n)
+{
+  PetscFunctionBeginUser;
+  if (n + 1 > ct->sortcap) {
+    PetscCall(PetscFree4(ct->cellof, ct->perm, ct->order, ct->pos));
+    PetscCall(PetscFree(ct->nstart));
+    ct->sortcap = PetscMax(n + 1, (PetscInt)(1.5 * ct->sortcap));
+    PetscCall(PetscMalloc4(ct->sortcap, &ct->cellof, ct->sortcap, &ct->perm, ct->sortcap, &ct->order, ct->sortcap, &ct->pos));
+    PetscCall(PetscMalloc1(ct->sortcap, &ct->nstart));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Local cell of a point, clamped to the local window. */
+static inline PetscInt LocalCell(const GritContact *ct, PetscReal x, PetscReal y)
+{
+  PetscInt cx = (PetscInt)PetscFloorReal(x / ct->cw) - ct->cx0, cy = (PetscInt)PetscFloorReal(y / ct->ch) - ct->cy0;
+  cx = cx < 0 ? 0 : (cx >= ct->lcx ? ct->lcx - 1 : cx);
+  cy = cy < 0 ? 0 : (cy >= ct->lcy ? ct->lcy - 1 : cy);
+  return cx + ct->lcx * cy;
+}
+
+/* Counting sort of grains [0,n) by (cell, id): fills ct->cellstart and out[] (grain indices in key order). */
+static void KeySort(GritContact *ct, const GritGrains *g, PetscInt n, PetscInt *out)
+{
+  const PetscInt  nc = ct->lcx * ct->lcy;
+  const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y];
+  const PetscInt  *id = g->in[GI_ID];
+  PetscInt        *cs = ct->cellstart, *co = ct->cellof;
+  for (PetscInt c = 0; c <= nc; c++) cs[c] = 0;
+  for (PetscInt i = 0; i < n; i++) {
+    co[i] = LocalCell(ct, x[i], y[i]);
+    cs[co[i] + 1]++;
+  }
+  for (PetscInt c = 0; c < nc; c++) cs[c + 1] += cs[c];
+  for (PetscInt i = 0; i < n; i++) out[cs[co[i]]++] = i; /* cs[c] now holds the end of cell c */
+  for (PetscInt c = nc; c > 0; c--) cs[c] = cs[c - 1];
+  cs[0] = 0;
+  for (PetscInt c = 0; c < nc; c++) /* insertion sort by id inside each (small) cell */
+    for (PetscInt a = cs[c] + 1; a < cs[c + 1]; a++) {
+      const PetscInt v = out[a];
+      PetscInt       b = a - 1;
+      while (b >= cs[c] && id[out[b]] > id[v]) {
+        out[b + 1] = out[b];
+        b--;
+      }
+      out[b + 1] = v;
+    }
+}
+
+/* Spatial sort of the owned grains (cache locality and a rank-independent order). */
+PetscErrorCode GritContactSortOwned(GritContact *ct, const GritDomain *dom, GritGrains *g)
+{
+  PetscFunctionBeginUser;
+  (void)dom;
+  PetscCall(EnsureSort(ct, g->cap));
+  KeySort(ct, g, g->nown, ct->perm);
+  PetscCall(GritGrainsPermuteOwned(g, ct->perm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Half neighbour list over owned + ghost grains within r_i + r_j + skin. */
+PetscErrorCode GritContactBuildList(GritContact *ct, const GritDomain *dom, GritGrains *g)
+{
+  const PetscInt   n = g->nown + g->nghost, nown = g->nown;
+  const PetscReal *x, *y, *r, skin = ct->skin;
+  const PetscInt   lcx = ct->lcx, lcy = ct->lcy;
+  const PetscInt  *cs, *order;
+  size_t           nn = 0;
+  PetscFunctionBeginUser;
+  (void)dom;
+  PetscCall(PetscLogEventBegin(ct->ev_list, 0, 0, 0, 0));
+  PetscCall(EnsureSort(ct, g->cap));
+  KeySort(ct, g, n, ct->order);
+  for (PetscInt p = 0; p < n; p++) ct->pos[ct->order[p]] = p;
+  x = g->re[GR_X]; y = g->re[GR_Y]; r = g->re[GR_R];
+  cs = ct->cellstart; order = ct->order;
+  if (!ct->nbrcap) {
+    ct->nbrcap = (size_t)(8 * n + 64);
+    PetscCall(PetscMalloc1(ct->nbrcap, &ct->nbr));
+  }
+  for (PetscInt p = 0; p < n; p++) {
+    const PetscInt  i = order[p], c = ct->cellof[i], cx = c % lcx, cy = c / lcx;
+    const PetscReal xi = x[i], yi = y[i], ri = r[i] + skin;
+    const PetscBool gi = (PetscBool)(i >= nown);
+    /* forward half stencil in key order: rest of own cell, then (+1,0), (-1,+1), (0,+1), (+1,+1) */
+    const PetscInt  ox[5] = {0, 1, -1, 0, 1}, oy[5] = {0, 0, 1, 1, 1};
+    PetscInt        cand = 0;
+    ct->nstart[p] = (PetscInt)nn;
+    for (PetscInt s = 0; s < 5; s++) { /* bound on what this grain can add */
+      const PetscInt qx = cx + ox[s], qy = cy + oy[s];
+      if (qx < 0 || qx >= lcx || qy >= lcy) continue;
+      cand += cs[qx + lcx * qy + 1] - cs[qx + lcx * qy];
+    }
+    if (nn + (size_t)cand > ct->nbrcap) {
+      PetscInt *b;
+      ct->nbrcap = PetscMax(2 * ct->nbrcap, nn + (size_t)cand);
+      PetscCall(PetscMalloc1(ct->nbrcap, &b));
+      PetscCall(PetscArraycpy(b, ct->nbr, nn));
+      PetscCall(PetscFree(ct->nbr));
+      ct->nbr = b;
+    }
+    for (PetscInt s = 0; s < 5; s++) {
+      const PetscInt qx = cx + ox[s], qy = cy + oy[s];
+      PetscInt       q0, q1;
+      if (qx < 0 || qx >= lcx || qy >= lcy) continue;
+      q0 = s ? cs[qx + lcx * qy] : p + 1;
+      q1 = cs[qx + lcx * qy + 1];
+      for (PetscInt q = q0; q < q1; q++) {
+        const PetscInt  j  = order[q];
+        const PetscReal dx = xi - x[j], dy = yi - y[j], rs = ri + r[j];
+        if (gi && j >= nown) continue;
+        if (dx * dx + dy * dy < rs * rs) ct->nbr[nn++] = j;
+      }
+    }
+  }
+  ct->nstart[n] = (PetscInt)nn;
+  ct->nnbr      = nn;
+  ct->nbuilds++;
+  PetscCall(PetscLogEventEnd(ct->ev_list, 0, 0, 0, 0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Contact, wall and gravity forces on the owned grains (ghost slots get garbage).
+ * Dashpots use the predicted end-of-step velocity VP (see docs/model.md). */
+PetscErrorCode GritContactForces(GritContact *ct, const GritParams *par, GritGrains *g)
+{
+  const PetscInt   nown = g->nown, n = g->nown + g->nghost;
+  const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *vpx = g->re[GR_VPX], *vpy = g->re[GR_VPY], *r = g->re[GR_R], *m = g->re[GR_M];
+  PetscReal       *fx = g->fx, *fy = g->fy;
+  const PetscInt  *order = ct->order, *ns = ct->nstart, *nbr = ct->nbr;
+  const PetscReal  k = par->k, cd = par->cdamp, W = par->W, H = par->H;
+  const PetscReal  gfac = par->g * (1 - par->rho_f / par->rho_m);
+  PetscReal        maxov = ct->maxov;
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(ct->ev_force, 0, 0, 0, 0));
+  /* gravity with buoyancy, and the four rigid walls (same spring-dashpot, m_eff = m) */
+  for (PetscInt i = 0; i < nown; i++) {
+    const PetscReal ri = r[i], xi = x[i], yi = y[i];
+    const PetscReal ol = ri - xi, orr = xi + ri - W, ob = ri - yi, ot = yi + ri - H;
+    PetscReal       fxi = 0, fyi = -m[i] * gfac;
+    if (ol > 0 || orr > 0 || ob > 0 || ot > 0) {
+      const PetscReal gw = cd * PetscSqrtReal(m[i]);
+      if (ol > 0) { fxi += k * ol - gw * vpx[i]; maxov = PetscMax(maxov, ol); }
+      if (orr > 0) { fxi -= k * orr + gw * vpx[i]; maxov = PetscMax(maxov, orr); }
+      if (ob > 0) { fyi += k * ob - gw * vpy[i]; maxov = PetscMax(maxov, ob); }
+      if (ot > 0) { fyi -= k * ot + gw * vpy[i]; maxov = PetscMax(maxov, ot); }
+    }
+    fx[i] = fxi;
+    fy[i] = fyi;
+  }
+  for (PetscInt i = nown; i < n; i++) fx[i] = fy[i] = 0;
+  /* pair forces over the half list, in key order */
+  for (PetscInt p = 0; p < n; p++) {
+    const PetscInt  i = order[p];
+    const PetscReal xi = x[i], yi = y[i], ri = r[i], mi = m[i], vxi = vpx[i], vyi = vpy[i];
+    PetscReal       fxi = 0, fyi = 0;
+    for (PetscInt q = ns[p]; q < ns[p + 1]; q++) {
+      const PetscInt  j  = nbr[q];
+      const PetscReal dx = xi - x[j], dy = yi - y[j], rs = ri + r[j];
+      const PetscReal rsq = dx * dx + dy * dy;
+      if (rsq < rs * rs) {
+        const PetscReal dist = PetscSqrtReal(rsq), inv = 1 / dist, ov = rs - dist;
+        const PetscReal nx = dx * inv, ny = dy * inv;
+        const PetscReal vn = (vxi - vpx[j]) * nx + (vyi - vpy[j]) * ny;
+        const PetscReal mj = m[j], meff = mi * mj / (mi + mj);
+        const PetscReal fn = k * ov - cd * PetscSqrtReal(meff) * vn;
+        fxi += fn * nx;
+        fyi += fn * ny;
+        fx[j] -= fn * nx;
+        fy[j] -= fn * ny;
+        maxov = PetscMax(maxov, ov);
+      }
+    }
+    fx[i] += fxi;
+    fy[i] += fyi;
+  }
+  ct->maxov = maxov;
+  PetscCall(PetscLogFlops(30.0 * (PetscLogDouble)ct->nnbr + 20.0 * nown));
+  PetscCall(PetscLogEventEnd(ct->ev_force, 0, 0, 0, 0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Brute-force check of the list (tests): every owned-involving pair in contact
+ * range r_i + r_j must be in the list exactly once. */
+PetscErrorCode GritContactListBrute(const GritContact *ct, const GritGrains *g, PetscInt *npairs, PetscInt *nmissing)
+{
+  const PetscInt   n = g->nown + g->nghost;
+  const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R];
+  PetscInt         found = 0, miss = 0;
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < n; i++)
+    for (PetscInt j = i + 1; j < n; j++) {
+      const PetscReal dx = x[i] - x[j], dy = y[i] - y[j], rs = r[i] + r[j] + ct->skin;
+      PetscInt        cnt = 0;
+      if (i >= g->nown && j >= g->nown) continue;
+      if (dx * dx + dy * dy >= rs * rs) continue;
+      found++;
+      {
+        const PetscInt pi = ct->pos[i], pj = ct->pos[j];
+        const PetscInt a = pi < pj ? pi : pj, b = pi < pj ? j : i;
+        for (PetscInt q = ct->nstart[a]; q < ct->nstart[a + 1]; q++) cnt += (ct->nbr[q] == b);
+      }
+      if (cnt != 1) miss++;
+    }
+  *npairs   = found;
+  *nmissing = miss;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritContactDestroy(GritContact *ct)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscFree(ct->cellstart));
+  PetscCall(PetscFree4(ct->cellof, ct->perm, ct->order, ct->pos));
+  PetscCall(PetscFree(ct->nstart));
+  PetscCall(PetscFree(ct->nbr));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

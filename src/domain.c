@@ -1,0 +1,320 @@
+/* The DMDA over the cell, rank regions, grain migration and ghost grains.
+ *
+ * The node-centred DMDA (spacing ~ -grid_spacing mean diameters) defines the
+ * decomposition: the rank that owns nodes [xs, xs+xm) x [ys, ys+ym) owns the
+ * grains in [(xs-1/2) hx, (xs+xm-1/2) hx) x [...), unbounded at the cell edges.
+ * GritDomainRegions() is the one place where that rule lives.
+ *
+ * Exchanges go in two stages, x then y (the y stage forwards x-ghosts, which
+ * covers the diagonal neighbours), each with the left/right (down/up) rank only.
+ */
+#include "grit.h"
+
+/* The owner-of-a-point rule: region boundaries from the DMDA ownership ranges. */
+static PetscErrorCode GritDomainRegions(GritDomain *dom)
+{
+  const PetscInt *lx, *ly;
+  PetscInt        s;
+  PetscFunctionBeginUser;
+  PetscCall(DMDAGetOwnershipRanges(dom->da, &lx, &ly, NULL));
+  PetscCall(PetscMalloc1(dom->px + 1, &dom->xcut));
+  PetscCall(PetscMalloc1(dom->py + 1, &dom->ycut));
+  dom->xcut[0] = PETSC_MIN_REAL;
+  s            = 0;
+  for (PetscInt i = 0; i < dom->px; i++) {
+    s += lx[i];
+    dom->xcut[i + 1] = (s - 0.5) * dom->hx;
+  }
+  dom->xcut[dom->px] = PETSC_MAX_REAL;
+  dom->ycut[0]       = PETSC_MIN_REAL;
+  s                  = 0;
+  for (PetscInt j = 0; j < dom->py; j++) {
+    s += ly[j];
+    dom->ycut[j + 1] = (s - 0.5) * dom->hy;
+  }
+  dom->ycut[dom->py] = PETSC_MAX_REAL;
+  /* physical extent of the smallest subdomain */
+  dom->minwidth = PETSC_MAX_REAL;
+  for (PetscInt i = 0; i < dom->px; i++) {
+    const PetscReal a = PetscMax(dom->xcut[i], 0), b = PetscMin(dom->xcut[i + 1], (dom->Mx - 1) * dom->hx);
+    dom->minwidth     = PetscMin(dom->minwidth, b - a);
+  }
+  for (PetscInt j = 0; j < dom->py; j++) {
+    const PetscReal a = PetscMax(dom->ycut[j], 0), b = PetscMin(dom->ycut[j + 1], (dom->My - 1) * dom->hy);
+    dom->minwidth     = PetscMin(dom->minwidth, b - a);
+  }
+  dom->xlo = dom->xcut[dom->ix];
+  dom->xhi = dom->xcut[dom->ix + 1];
+  dom->ylo = dom->ycut[dom->iy];
+  dom->yhi = dom->ycut[dom->iy + 1];
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritDomainOwnerOf(const GritDomain *dom, PetscReal x, PetscReal y, PetscMPIInt *rank)
+{
+  PetscInt i = 0, j = 0;
+  PetscFunctionBeginUser;
+  while (i < dom->px - 1 && x >= dom->xcut[i + 1]) i++;
+  while (j < dom->py - 1 && y >= dom->ycut[j + 1]) j++;
+  *rank = (PetscMPIInt)(i + dom->px * j);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritDomainSetUp(GritDomain *dom, MPI_Comm comm, const GritParams *par, PetscReal rc)
+{
+  PetscInt Mx, My;
+  PetscFunctionBeginUser;
+  dom->comm = comm;
+  PetscCallMPI(MPI_Comm_rank(comm, &dom->rank));
+  PetscCallMPI(MPI_Comm_size(comm, &dom->size));
+  dom->lfac = 2.5;
+  PetscOptionsBegin(comm, "grid_", "Fluid grid and decomposition (also -da_grid_x/y, -da_processors_x/y)", "grit");
+  PetscCall(PetscOptionsReal("-spacing", "Node spacing of the DMDA, in mean grain diameters (-)", "", dom->lfac, &dom->lfac, NULL));
+  PetscOptionsEnd();
+  PetscCheck(dom->lfac > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -grid_spacing = %g is out of range: allowed > 0", (double)dom->lfac);
+  Mx = PetscMax(2, (PetscInt)PetscFloorReal(0.5 + par->W / (dom->lfac * par->d)) + 1);
+  My = PetscMax(2, (PetscInt)PetscFloorReal(0.5 + par->H / (dom->lfac * par->d)) + 1);
+  PetscCall(DMDACreate2d(comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_STAR, Mx, My, PETSC_DECIDE, PETSC_DECIDE, 1, 1, NULL, NULL, &dom->da));
+  PetscCall(DMSetFromOptions(dom->da));
+  PetscCall(DMSetUp(dom->da));
+  PetscCall(DMDAGetInfo(dom->da, NULL, &dom->Mx, &dom->My, NULL, &dom->px, &dom->py, NULL, NULL, NULL, NULL, NULL, NULL, NULL));
+  PetscCall(DMDASetUniformCoordinates(dom->da, 0, par->W, 0, par->H, 0, 0));
+  dom->hx = par->W / (dom->Mx - 1);
+  dom->hy = par->H / (dom->My - 1);
+  dom->ix = dom->rank % dom->px;
+  dom->iy = dom->rank / dom->px;
+  dom->nb[GD_LEFT]  = dom->ix > 0 ? dom->rank - 1 : MPI_PROC_NULL;
+  dom->nb[GD_RIGHT] = dom->ix < dom->px - 1 ? dom->rank + 1 : MPI_PROC_NULL;
+  dom->nb[GD_DOWN]  = dom->iy > 0 ? dom->rank - (PetscMPIInt)dom->px : MPI_PROC_NULL;
+  dom->nb[GD_UP]    = dom->iy < dom->py - 1 ? dom->rank + (PetscMPIInt)dom->px : MPI_PROC_NULL;
+  dom->rc           = rc;
+  PetscCall(GritDomainRegions(dom));
+  PetscCheck(dom->minwidth >= rc, comm, PETSC_ERR_ARG_OUTOFRANGE,
+             "A subdomain is %g m wide, less than the contact range %g m (2 a_max + skin): use fewer ranks along one direction (-da_processors_x/y) or a smaller -dem_skin", (double)dom->minwidth, (double)rc);
+  PetscCall(PetscLogEventRegister("GritMigrate", DM_CLASSID, &dom->ev_migrate));
+  PetscCall(PetscLogEventRegister("GritGhostBuild", DM_CLASSID, &dom->ev_ghost_build));
+  PetscCall(PetscLogEventRegister("GritGhostRefresh", DM_CLASSID, &dom->ev_ghost_refresh));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode EnsureBuf(PetscReal **b, PetscInt *cap, PetscInt n)
+{
+  PetscFunctionBeginUser;
+  if (n > *cap) {
+    PetscCall(PetscFree(*b));
+    *cap = PetscMax(n, 2 * (*cap));
+    PetscCall(PetscMalloc1(*cap, b));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* One stage of an exchange with the 'lo' and 'hi' neighbours. sbuf[lo|hi] hold
+ * nsend[lo|hi]*nv values. If counts are unknown they are exchanged first.
+ * On return rbuf[lo] holds what came from the lo neighbour, nrecv[lo] grains. */
+static PetscErrorCode StageExchange(GritDomain *dom, PetscInt lo, PetscInt hi, PetscInt nv, const PetscInt ns[2], PetscInt nr[2], PetscBool counts_known)
+{
+  MPI_Request req[4];
+  const PetscInt dir[2] = {lo, hi};
+  PetscFunctionBeginUser;
+  if (!counts_known) {
+    nr[0] = nr[1] = 0;
+    for (PetscInt s = 0; s < 2; s++) PetscCallMPI(MPI_Irecv(&nr[s], 1, MPIU_INT, dom->nb[dir[s]], 100 + (PetscMPIInt)(1 - s), dom->comm, &req[s]));
+    for (PetscInt s = 0; s < 2; s++) PetscCallMPI(MPI_Isend((void *)&ns[s], 1, MPIU_INT, dom->nb[dir[s]], 100 + (PetscMPIInt)s, dom->comm, &req[2 + s]));
+    PetscCallMPI(MPI_Waitall(4, req, MPI_STATUSES_IGNORE));
+  }
+  for (PetscInt s = 0; s < 2; s++) {
+    PetscCall(EnsureBuf(&dom->rbuf[dir[s]], &dom->rbufcap[dir[s]], nr[s] * nv + 1));
+    PetscCallMPI(MPI_Irecv(dom->rbuf[dir[s]], (PetscMPIInt)(nr[s] * nv), MPIU_REAL, dom->nb[dir[s]], 200 + (PetscMPIInt)(1 - s), dom->comm, &req[s]));
+  }
+  for (PetscInt s = 0; s < 2; s++) PetscCallMPI(MPI_Isend(dom->sbuf[dir[s]], (PetscMPIInt)(ns[s] * nv), MPIU_REAL, dom->nb[dir[s]], 200 + (PetscMPIInt)s, dom->comm, &req[2 + s]));
+  PetscCallMPI(MPI_Waitall(4, req, MPI_STATUSES_IGNORE));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+#define NV_MIGRATE (GR_NREAL + GI_NINT)
+
+static void PackFull(const GritGrains *g, PetscInt i, PetscReal *b)
+{
+  for (PetscInt f = 0; f < GR_NREAL; f++) b[f] = g->re[f][i];
+  for (PetscInt f = 0; f < GI_NINT; f++) b[GR_NREAL + f] = (PetscReal)g->in[f][i];
+}
+
+static void UnpackFull(GritGrains *g, PetscInt i, const PetscReal *b)
+{
+  for (PetscInt f = 0; f < GR_NREAL; f++) g->re[f][i] = b[f];
+  for (PetscInt f = 0; f < GI_NINT; f++) g->in[f][i] = (PetscInt)b[GR_NREAL + f];
+}
+
+/* Move owned grains to the rank whose region holds them; ghosts are discarded.
+ * A grain may cross one border per direction between rebuilds: the skin check
+ * triggers a rebuild long before a grain can move a whole subdomain (>= rc). */
+PetscErrorCode GritDomainMigrate(GritDomain *dom, GritGrains *g, PetscInt Nglobal)
+{
+  PetscInt nall;
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(dom->ev_migrate, 0, 0, 0, 0));
+  g->nghost = 0;
+  for (PetscInt stage = 0; stage < 2; stage++) {
+    const PetscInt   lo = stage ? GD_DOWN : GD_LEFT, hi = stage ? GD_UP : GD_RIGHT;
+    const PetscReal  blo = stage ? dom->ylo : dom->xlo, bhi = stage ? dom->yhi : dom->xhi;
+    const PetscReal *c   = g->re[stage ? GR_Y : GR_X];
+    PetscInt         ns[2] = {0, 0}, nr[2], keep = 0;
+    for (PetscInt i = 0; i < g->nown; i++) {
+      if (c[i] < blo) ns[0]++;
+      else if (c[i] >= bhi) ns[1]++;
+    }
+    PetscCall(EnsureBuf(&dom->sbuf[lo], &dom->sbufcap[lo], ns[0] * NV_MIGRATE + 1));
+    PetscCall(EnsureBuf(&dom->sbuf[hi], &dom->sbufcap[hi], ns[1] * NV_MIGRATE + 1));
+    ns[0] = ns[1] = 0;
+    for (PetscInt i = 0; i < g->nown; i++) {
+      if (c[i] < blo) PackFull(g, i, dom->sbuf[lo] + NV_MIGRATE * ns[0]++);
+      else if (c[i] >= bhi) PackFull(g, i, dom->sbuf[hi] + NV_MIGRATE * ns[1]++);
+      else {
+        if (keep != i) {
+          for (PetscInt f = 0; f < GR_NREAL; f++) g->re[f][keep] = g->re[f][i];
+          for (PetscInt f = 0; f < GI_NINT; f++) g->in[f][keep] = g->in[f][i];
+        }
+        keep++;
+      }
+    }
+    PetscCheck((ns[0] == 0 || dom->nb[lo] != MPI_PROC_NULL) && (ns[1] == 0 || dom->nb[hi] != MPI_PROC_NULL), PETSC_COMM_SELF, PETSC_ERR_PLIB, "Grain outside every rank region");
+    g->nown = keep;
+    PetscCall(StageExchange(dom, lo, hi, NV_MIGRATE, ns, nr, PETSC_FALSE));
+    PetscCall(GritGrainsReserve(g, g->nown + nr[0] + nr[1]));
+    for (PetscInt s = 0; s < 2; s++)
+      for (PetscInt k = 0; k < nr[s]; k++) UnpackFull(g, g->nown++, dom->rbuf[s ? hi : lo] + NV_MIGRATE * k);
+  }
+  /* every owned grain must now lie in this rank's region */
+  for (PetscInt i = 0; i < g->nown; i++) {
+    const PetscReal x = g->re[GR_X][i], y = g->re[GR_Y][i];
+    PetscCheck(x >= dom->xlo && x < dom->xhi && y >= dom->ylo && y < dom->yhi, PETSC_COMM_SELF, PETSC_ERR_PLIB,
+               "Grain %" PetscInt_FMT " at (%g, %g) m crossed more than one subdomain between neighbour-list rebuilds: the time step is too large for its speed (|v| = %g m/s)", g->in[GI_ID][i], (double)x, (double)y,
+               (double)PetscSqrtReal(PetscSqr(g->re[GR_VX][i]) + PetscSqr(g->re[GR_VY][i])));
+  }
+  nall = g->nown;
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &nall, 1, MPIU_INT, MPI_SUM, dom->comm));
+  PetscCheck(nall == Nglobal, dom->comm, PETSC_ERR_PLIB, "Grain count changed in migration: %" PetscInt_FMT " grains instead of %" PetscInt_FMT, nall, Nglobal);
+  PetscCall(PetscLogEventEnd(dom->ev_migrate, 0, 0, 0, 0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Ghost payloads: at a rebuild everything the contact law needs of a neighbour;
+ * on other steps only what changes (position and predicted velocity). */
+#define NV_GHOST 7
+#define NV_REFRESH 4
+
+static void PackGhost(const GritGrains *g, PetscInt i, PetscReal *b, PetscBool full)
+{
+  b[0] = g->re[GR_X][i];
+  b[1] = g->re[GR_Y][i];
+  b[2] = g->re[GR_VPX][i];
+  b[3] = g->re[GR_VPY][i];
+  if (full) {
+    b[4] = g->re[GR_R][i];
+    b[5] = g->re[GR_M][i];
+    b[6] = (PetscReal)g->in[GI_ID][i];
+  }
+}
+
+static void UnpackGhost(GritGrains *g, PetscInt i, const PetscReal *b, PetscBool full)
+{
+  g->re[GR_X][i]   = b[0];
+  g->re[GR_Y][i]   = b[1];
+  g->re[GR_VPX][i] = b[2];
+  g->re[GR_VPY][i] = b[3];
+  if (full) {
+    g->re[GR_R][i]  = b[4];
+    g->re[GR_M][i]  = b[5];
+    g->in[GI_ID][i] = (PetscInt)b[6];
+  }
+}
+
+static PetscErrorCode GhostStages(GritDomain *dom, GritGrains *g, PetscBool full)
+{
+  const PetscInt nv = full ? NV_GHOST : NV_REFRESH;
+  PetscFunctionBeginUser;
+  if (full) g->nghost = 0;
+  for (PetscInt stage = 0; stage < 2; stage++) {
+    const PetscInt lo = stage ? GD_DOWN : GD_LEFT, hi = stage ? GD_UP : GD_RIGHT;
+    PetscInt       ns[2], nr[2];
+    if (full) { /* choose what to send: grains within rc of the border (owned, and x-ghosts in the y stage) */
+      const PetscReal *c   = g->re[stage ? GR_Y : GR_X];
+      const PetscReal  blo = (stage ? dom->ylo : dom->xlo) + dom->rc, bhi = (stage ? dom->yhi : dom->xhi) - dom->rc;
+      const PetscInt   n   = g->nown + g->nghost;
+      for (PetscInt s = 0; s < 2; s++) {
+        const PetscInt d = s ? hi : lo;
+        if (dom->sendcap[d] < n) {
+          PetscCall(PetscFree(dom->send[d]));
+          dom->sendcap[d] = PetscMax(n, 2 * dom->sendcap[d]);
+          PetscCall(PetscMalloc1(dom->sendcap[d], &dom->send[d]));
+        }
+        dom->nsend[d] = 0;
+        if (dom->nb[d] == MPI_PROC_NULL) continue;
+        for (PetscInt i = 0; i < n; i++)
+          if (s ? c[i] >= bhi : c[i] < blo) dom->send[d][dom->nsend[d]++] = i;
+      }
+    }
+    for (PetscInt s = 0; s < 2; s++) {
+      const PetscInt d = s ? hi : lo;
+      PetscCall(EnsureBuf(&dom->sbuf[d], &dom->sbufcap[d], dom->nsend[d] * nv + 1));
+      for (PetscInt k = 0; k < dom->nsend[d]; k++) PackGhost(g, dom->send[d][k], dom->sbuf[d] + nv * k, full);
+      ns[s] = dom->nsend[d];
+      nr[s] = dom->nrecv[d];
+    }
+    PetscCall(StageExchange(dom, lo, hi, nv, ns, nr, (PetscBool)!full));
+    if (full) {
+      PetscCall(GritGrainsReserve(g, g->nown + g->nghost + nr[0] + nr[1]));
+      for (PetscInt s = 0; s < 2; s++) {
+        const PetscInt d = s ? hi : lo;
+        dom->nrecv[d]   = nr[s];
+        dom->recvoff[d] = g->nown + g->nghost;
+        g->nghost += nr[s];
+      }
+    }
+    for (PetscInt s = 0; s < 2; s++) {
+      const PetscInt d = s ? hi : lo;
+      for (PetscInt k = 0; k < dom->nrecv[d]; k++) UnpackGhost(g, dom->recvoff[d] + k, dom->rbuf[d] + nv * k, full);
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritDomainGhostsBuild(GritDomain *dom, GritGrains *g)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(dom->ev_ghost_build, 0, 0, 0, 0));
+  PetscCall(GhostStages(dom, g, PETSC_TRUE));
+  PetscCall(PetscLogEventEnd(dom->ev_ghost_build, 0, 0, 0, 0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritDomainGhostsRefresh(GritDomain *dom, GritGrains *g)
+{
+  PetscFunctionBeginUser;
+  if (dom->size == 1) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscLogEventBegin(dom->ev_ghost_refresh, 0, 0, 0, 0));
+  PetscCall(GhostStages(dom, g, PETSC_FALSE));
+  PetscCall(PetscLogEventEnd(dom->ev_ghost_refresh, 0, 0, 0, 0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritDomainView(const GritDomain *dom, PetscViewer v)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerASCIIPrintf(v, "Grid: %" PetscInt_FMT " x %" PetscInt_FMT " nodes, spacing %g x %g m (%g mean diameters requested); ranks %" PetscInt_FMT " x %" PetscInt_FMT "\n", dom->Mx, dom->My, (double)dom->hx, (double)dom->hy, (double)dom->lfac, dom->px, dom->py));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritDomainDestroy(GritDomain *dom)
+{
+  PetscFunctionBeginUser;
+  for (PetscInt d = 0; d < 4; d++) {
+    PetscCall(PetscFree(dom->send[d]));
+    PetscCall(PetscFree(dom->sbuf[d]));
+    PetscCall(PetscFree(dom->rbuf[d]));
+  }
+  PetscCall(PetscFree(dom->xcut));
+  PetscCall(PetscFree(dom->ycut));
+  PetscCall(DMDestroy(&dom->da));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

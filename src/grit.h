@@ -1,0 +1,211 @@
+/* grit: grains falling through a fluid in a Hele-Shaw cell.
+ *
+ * Modules (one struct and one options prefix per physical concern):
+ *   GritParams   -cell_ -grain_ -fluid_   geometry, material, contact law
+ *   GritGrains   (storage)                structure-of-arrays grain storage
+ *   GritDomain   -da_                     DMDA grid, rank regions, migration, ghosts
+ *   GritContact  -dem_                    cell lists, Verlet skin, contact forces, integrator
+ *   GritInit     -init_                   lattice, settle, flip, tags, packing cache
+ *   GritOutput   -out_                    HDF5 snapshots + XDMF
+ *   GritMonitor  -grit_monitor            progress lines
+ * GritSim aggregates them; the time loop is GritSimStep().
+ */
+#pragma once
+#include <petscdmda.h>
+#include "compat.h"
+
+#define GRIT_VERSION_STRING "0.1.0"
+
+/* ------------------------------------------------------------------ */
+/* Parameters: geometry, grains, fluid (buoyancy), contact law         */
+typedef struct {
+  /* cell (m) */
+  PetscReal W, H, h;
+  /* grains */
+  PetscInt  N;       /* number of grains */
+  PetscReal d;       /* mean diameter (m) */
+  PetscReal spread;  /* relative half-width of the uniform diameter distribution */
+  PetscReal rho_m;   /* grain material density (kg/m^3) */
+  PetscReal e;       /* normal restitution coefficient */
+  PetscReal k_user;  /* stiffness set by the user (N/m), 0: from max overlap */
+  PetscReal ov_target; /* target maximum overlap / d */
+  PetscReal v_impact;  /* impact speed the stiffness must hold (m/s) */
+  PetscReal H_pack;    /* packing height used for the static load (m) */
+  /* fluid (only buoyancy in the grain engine) */
+  PetscReal rho_f;
+  PetscReal g;
+  /* derived */
+  PetscReal a_min, a_max; /* radius range (m) */
+  PetscReal k;            /* stiffness used (N/m) */
+  PetscReal zeta;         /* damping ratio from e */
+  PetscReal cdamp;        /* gamma_d = cdamp*sqrt(m_eff) = 2 zeta sqrt(k m_eff) */
+  PetscReal tc;           /* shortest contact duration (smallest pair) (s) */
+  PetscReal m_min;
+} GritParams;
+
+/* ------------------------------------------------------------------ */
+/* Grain storage: structure of arrays. Owned grains in [0,nown), ghosts
+ * in [nown, nown+nghost). Fields in re[]/in[] migrate with the grain.  */
+/* VPX/VPY: velocity predicted at the end of the step, used by the dashpots */
+enum { GR_X, GR_Y, GR_VX, GR_VY, GR_AX, GR_AY, GR_VPX, GR_VPY, GR_R, GR_M, GR_NREAL };
+enum { GI_ID, GI_LAYER, GI_TRACER, GI_NINT };
+
+typedef struct {
+  PetscInt   nown, nghost, cap;
+  PetscReal *re[GR_NREAL];
+  PetscInt  *in[GI_NINT];
+  /* transient, not migrated: forces, positions at last rebuild */
+  PetscReal *fx, *fy, *x0, *y0;
+} GritGrains;
+
+PetscErrorCode GritGrainsReserve(GritGrains *, PetscInt);
+PetscErrorCode GritGrainsPermuteOwned(GritGrains *, const PetscInt *perm);
+PetscErrorCode GritGrainsDestroy(GritGrains *);
+
+/* ------------------------------------------------------------------ */
+/* Domain: DMDA over the cell; the DMDA ownership defines rank regions */
+enum { GD_LEFT, GD_RIGHT, GD_DOWN, GD_UP };
+typedef struct {
+  MPI_Comm    comm;
+  PetscMPIInt rank, size;
+  DM          da;
+  PetscInt    Mx, My;   /* nodes */
+  PetscReal   hx, hy;   /* node spacing (m) */
+  PetscReal   lfac;     /* lattice spacing in mean diameters */
+  PetscInt    px, py, ix, iy;
+  PetscMPIInt nb[4];
+  PetscReal  *xcut, *ycut; /* px+1 and py+1 region boundaries (+-inf at the cell edges) */
+  PetscReal   xlo, xhi, ylo, yhi;
+  PetscReal   minwidth; /* smallest subdomain extent (m) over all ranks */
+  PetscReal   rc;       /* ghost cut-off (m) */
+  /* ghost bookkeeping, kept between rebuilds for position refreshes */
+  PetscInt    nsend[4], sendcap[4], *send[4];
+  PetscInt    nrecv[4], recvoff[4];
+  PetscReal  *sbuf[4], *rbuf[4];
+  PetscInt    sbufcap[4], rbufcap[4];
+  PetscLogEvent ev_migrate, ev_ghost_build, ev_ghost_refresh;
+} GritDomain;
+
+PetscErrorCode GritDomainSetUp(GritDomain *, MPI_Comm, const GritParams *, PetscReal rc);
+PetscErrorCode GritDomainOwnerOf(const GritDomain *, PetscReal x, PetscReal y, PetscMPIInt *rank);
+PetscErrorCode GritDomainMigrate(GritDomain *, GritGrains *, PetscInt Nglobal);
+PetscErrorCode GritDomainGhostsBuild(GritDomain *, GritGrains *);
+PetscErrorCode GritDomainGhostsRefresh(GritDomain *, GritGrains *);
+PetscErrorCode GritDomainView(const GritDomain *, PetscViewer);
+PetscErrorCode GritDomainDestroy(GritDomain *);
+
+/* ------------------------------------------------------------------ */
+/* Contacts, neighbour lists and the velocity-Verlet integrator        */
+typedef struct {
+  PetscReal  dt, steps_per_tc, dt_user;
+  PetscReal  skin;              /* Verlet skin (m) */
+  PetscReal  rc;                /* list cut-off 2 a_max + skin (m) */
+  PetscInt   ncx, ncy;          /* global cell grid */
+  PetscReal  cw, ch;            /* cell size (m) >= rc */
+  PetscInt   cx0, cy0, lcx, lcy;/* local window of cells */
+  PetscInt  *cellstart, cellcap;
+  PetscInt  *cellof, *perm, *order, *pos, sortcap;
+  PetscInt  *nstart, *nbr;
+  size_t     nbrcap, nnbr;
+  PetscInt   nbuilds;
+  PetscReal  maxov;             /* running maximum overlap (m) over owned-grain contacts */
+  PetscReal  drag;              /* extra linear drag (1/s), only while settling */
+  PetscLogEvent ev_force, ev_list, ev_integrate;
+} GritContact;
+
+PetscErrorCode GritContactSetUp(GritContact *, const GritParams *, const GritDomain *);
+PetscErrorCode GritContactSortOwned(GritContact *, const GritDomain *, GritGrains *);
+PetscErrorCode GritContactBuildList(GritContact *, const GritDomain *, GritGrains *);
+PetscErrorCode GritContactForces(GritContact *, const GritParams *, GritGrains *);
+PetscErrorCode GritContactDestroy(GritContact *);
+PetscErrorCode GritContactListBrute(const GritContact *, const GritGrains *, PetscInt *npairs, PetscInt *nmissing);
+
+/* ------------------------------------------------------------------ */
+/* Initial state */
+typedef enum { GRIT_INIT_SETTLE, GRIT_INIT_HEX, GRIT_INIT_FILE, GRIT_INIT_NONE } GritInitType;
+extern const char *const GritInitTypes[];
+typedef struct {
+  GritInitType type;
+  PetscInt     seed;
+  PetscInt     nlayers;
+  PetscReal    tracer_frac;
+  PetscReal    lattice_gap;   /* lattice spacing / max diameter - 1 */
+  PetscReal    hex_spacing;   /* lattice spacing / mean diameter (hex init) */
+  PetscReal    settle_tmax;   /* s */
+  PetscReal    settle_ke;     /* KE / (N m g d) threshold */
+  PetscReal    settle_drag;   /* 1/s */
+  PetscBool    flip, use_cache;
+  char         cache_dir[PETSC_MAX_PATH_LEN];
+  char         file[PETSC_MAX_PATH_LEN];
+  PetscReal    vjitter;       /* initial random speed (m/s) */
+} GritInit;
+
+/* ------------------------------------------------------------------ */
+/* Output */
+typedef struct {
+  char       dir[PETSC_MAX_PATH_LEN];
+  PetscReal  interval;    /* s of simulated time, 0: off */
+  PetscInt   every;       /* steps, 0: off */
+  PetscInt   count;       /* snapshots written */
+  PetscReal  next_t;
+  PetscReal *times;
+  PetscInt   timescap;
+  PetscBool  enabled;
+  PetscLogEvent ev_write;
+} GritOutput;
+
+/* ------------------------------------------------------------------ */
+typedef struct {
+  PetscBool     on;
+  PetscInt      every;
+  PetscLogDouble wall0;
+  PetscInt      step0;
+} GritMonitor;
+
+typedef struct _n_GritSim *GritSim;
+struct _n_GritSim {
+  MPI_Comm    comm;
+  GritParams  par;
+  GritDomain  dom;
+  GritGrains  gr;
+  GritContact ct;
+  GritInit    init;
+  GritOutput  out;
+  GritMonitor mon;
+  PetscReal   t, t_final;
+  PetscInt    step, max_steps;
+  PetscBool   need_rebuild;
+  PetscLogStage stage_settle, stage_run, stage_io;
+};
+
+PetscErrorCode GritParamsSetFromOptions(GritParams *, MPI_Comm);
+PetscErrorCode GritParamsView(const GritParams *, PetscViewer);
+
+PetscErrorCode GritSimCreate(MPI_Comm, GritSim *);
+PetscErrorCode GritSimSetFromOptions(GritSim);
+PetscErrorCode GritSimSetUp(GritSim);            /* domain, contact, initial state */
+PetscErrorCode GritSimRebuild(GritSim);          /* migrate, sort, ghosts, lists */
+PetscErrorCode GritSimPrime(GritSim);            /* forces at t0 */
+PetscErrorCode GritSimStep(GritSim);
+PetscErrorCode GritSimRun(GritSim);
+PetscErrorCode GritSimView(GritSim, PetscViewer);
+PetscErrorCode GritSimDestroy(GritSim *);
+PetscErrorCode GritSimAddGrain(GritSim, PetscInt id, PetscReal x, PetscReal y, PetscReal vx, PetscReal vy, PetscReal r);
+PetscErrorCode GritSimKineticEnergy(GritSim, PetscReal *);
+PetscErrorCode GritSimGatherById(GritSim, PetscInt field, PetscReal *all); /* all[N] on every rank */
+PetscErrorCode GritSimMaxOverlap(GritSim, PetscReal *);
+
+PetscErrorCode GritInitSetFromOptions(GritInit *, MPI_Comm);
+PetscErrorCode GritInitApply(GritSim);
+PetscReal      GritHashUniform(PetscInt seed, PetscInt stream, PetscInt id);
+
+PetscErrorCode GritOutputSetFromOptions(GritOutput *, MPI_Comm);
+PetscErrorCode GritOutputPrepare(GritSim);       /* check output dir is writable */
+PetscErrorCode GritOutputMaybeWrite(GritSim);
+PetscErrorCode GritOutputWriteSnapshot(GritSim, const char *path, const char *cache_key);
+PetscErrorCode GritReadGrains(GritSim, const char *path, PetscReal *t, PetscBool *found_attr_match, const char *key);
+PetscErrorCode GritOutputDestroy(GritOutput *);
+PetscErrorCode GritMkdirP(const char *dir);
+
+PetscErrorCode GritMonitorSetFromOptions(GritMonitor *, MPI_Comm);
+PetscErrorCode GritMonitorStep(GritSim, PetscBool force);

@@ -1,0 +1,265 @@
+/* The simulation: modules wired together, and the time step (-dem_).
+ *
+ * One step of velocity Verlet (thesis eq. 4.12):
+ *   v(t+dt/2) = v(t) + dt/2 a(t);  x(t+dt) = x(t) + dt v(t+dt/2)
+ *   vp        = v(t+dt/2) + dt/2 a(t)         predicted v(t+dt) for the dashpots
+ *   rebuild lists if a grain moved more than skin/2, else refresh ghosts
+ *   a(t+dt)   = F(x(t+dt), vp) / m
+ *   v(t+dt)   = v(t+dt/2) + dt/2 a(t+dt)
+ */
+#include "grit.h"
+
+PetscErrorCode GritSimCreate(MPI_Comm comm, GritSim *sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscNew(sim));
+  (*sim)->comm = comm;
+  PetscCall(PetscLogStageRegister("Settle", &(*sim)->stage_settle));
+  PetscCall(PetscLogStageRegister("Run", &(*sim)->stage_run));
+  PetscCall(PetscLogStageRegister("Output", &(*sim)->stage_io));
+  PetscCall(PetscLogEventRegister("GritWrite", DM_CLASSID, &(*sim)->out.ev_write));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimSetFromOptions(GritSim sim)
+{
+  GritContact *ct = &sim->ct;
+  PetscReal    skin = 0.25;
+  PetscFunctionBeginUser;
+  PetscCall(GritParamsSetFromOptions(&sim->par, sim->comm));
+  ct->steps_per_tc = 25;
+  ct->dt_user      = 0;
+  sim->t_final     = 0.1;
+  sim->max_steps   = -1;
+  PetscOptionsBegin(sim->comm, "dem_", "Grain dynamics", "grit");
+  PetscCall(PetscOptionsReal("-steps_per_contact", "Time steps per shortest contact duration t_c (-)", "", ct->steps_per_tc, &ct->steps_per_tc, NULL));
+  PetscCall(PetscOptionsReal("-dt", "Time step (s); 0: t_c / -dem_steps_per_contact", "", ct->dt_user, &ct->dt_user, NULL));
+  PetscCall(PetscOptionsReal("-skin", "Verlet skin, in mean diameters (-)", "", skin, &skin, NULL));
+  PetscCall(PetscOptionsReal("-t_final", "Simulated time to run (s)", "", sim->t_final, &sim->t_final, NULL));
+  PetscCall(PetscOptionsInt("-max_steps", "Largest number of steps; <0: no limit (-)", "", sim->max_steps, &sim->max_steps, NULL));
+  PetscOptionsEnd();
+  PetscCheck(ct->steps_per_tc >= 5, sim->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -dem_steps_per_contact = %g is out of range: allowed >= 5 (velocity Verlet needs a resolved contact)", (double)ct->steps_per_tc);
+  PetscCheck(ct->dt_user >= 0 && ct->dt_user <= sim->par.tc / 5, sim->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -dem_dt = %g s is out of range: allowed [0, t_c/5 = %g s]", (double)ct->dt_user, (double)(sim->par.tc / 5));
+  PetscCheck(skin > 0 && skin <= 1, sim->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -dem_skin = %g is out of range: allowed (0, 1] mean diameters", (double)skin);
+  PetscCheck(sim->t_final >= 0, sim->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -dem_t_final = %g is out of range: allowed >= 0 s", (double)sim->t_final);
+  ct->dt   = ct->dt_user > 0 ? ct->dt_user : sim->par.tc / ct->steps_per_tc;
+  ct->skin = skin * sim->par.d;
+  ct->rc   = 2 * sim->par.a_max + ct->skin;
+  PetscCall(GritInitSetFromOptions(&sim->init, sim->comm));
+  PetscCall(GritOutputSetFromOptions(&sim->out, sim->comm));
+  PetscCall(GritMonitorSetFromOptions(&sim->mon, sim->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Add grain id to this rank if its position lies in this rank's region. */
+PetscErrorCode GritSimAddGrain(GritSim sim, PetscInt id, PetscReal x, PetscReal y, PetscReal vx, PetscReal vy, PetscReal r)
+{
+  GritGrains *g = &sim->gr;
+  PetscMPIInt owner;
+  PetscInt    i;
+  PetscFunctionBeginUser;
+  PetscCall(GritDomainOwnerOf(&sim->dom, x, y, &owner));
+  if (owner != sim->dom.rank) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCheck(g->nghost == 0, PETSC_COMM_SELF, PETSC_ERR_ORDER, "Grains can only be added while there are no ghosts");
+  PetscCall(GritGrainsReserve(g, g->nown + 1));
+  i = g->nown++;
+  g->re[GR_X][i] = x;
+  g->re[GR_Y][i] = y;
+  g->re[GR_VX][i] = g->re[GR_VPX][i] = vx;
+  g->re[GR_VY][i] = g->re[GR_VPY][i] = vy;
+  g->re[GR_AX][i] = g->re[GR_AY][i] = 0;
+  g->re[GR_R][i] = r;
+  g->re[GR_M][i] = sim->par.rho_m * PETSC_PI * r * r * sim->par.h;
+  g->in[GI_ID][i] = id;
+  g->in[GI_LAYER][i] = 0;
+  g->in[GI_TRACER][i] = 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimSetUp(GritSim sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(GritDomainSetUp(&sim->dom, sim->comm, &sim->par, sim->ct.rc));
+  PetscCall(GritContactSetUp(&sim->ct, &sim->par, &sim->dom));
+  PetscCall(GritOutputPrepare(sim));
+  PetscCall(GritInitApply(sim));
+  PetscCall(GritSimPrime(sim));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Migrate, sort, ghosts, neighbour list; positions of this build remembered for the skin check. */
+PetscErrorCode GritSimRebuild(GritSim sim)
+{
+  GritGrains *g = &sim->gr;
+  PetscFunctionBeginUser;
+  PetscCall(GritDomainMigrate(&sim->dom, g, sim->par.N));
+  PetscCall(GritContactSortOwned(&sim->ct, &sim->dom, g));
+  PetscCall(GritDomainGhostsBuild(&sim->dom, g));
+  PetscCall(GritContactBuildList(&sim->ct, &sim->dom, g));
+  PetscCall(PetscArraycpy(g->x0, g->re[GR_X], g->nown));
+  PetscCall(PetscArraycpy(g->y0, g->re[GR_Y], g->nown));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ApplyDrag(GritSim sim)
+{
+  GritGrains      *g = &sim->gr;
+  const PetscReal  c = sim->ct.drag;
+  const PetscReal *m = g->re[GR_M], *vx = g->re[GR_VPX], *vy = g->re[GR_VPY];
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    g->fx[i] -= c * m[i] * vx[i];
+    g->fy[i] -= c * m[i] * vy[i];
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode FinalKick(GritSim sim)
+{
+  GritGrains     *g = &sim->gr;
+  const PetscReal hdt = 0.5 * sim->ct.dt;
+  const PetscReal *m = g->re[GR_M], *fx = g->fx, *fy = g->fy;
+  PetscReal       *vx = g->re[GR_VX], *vy = g->re[GR_VY], *ax = g->re[GR_AX], *ay = g->re[GR_AY];
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    const PetscReal im = 1 / m[i];
+    ax[i] = fx[i] * im;
+    ay[i] = fy[i] * im;
+    vx[i] += hdt * ax[i];
+    vy[i] += hdt * ay[i];
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Forces and accelerations at the current state (before the first step). */
+PetscErrorCode GritSimPrime(GritSim sim)
+{
+  GritGrains *g = &sim->gr;
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    g->re[GR_VPX][i] = g->re[GR_VX][i];
+    g->re[GR_VPY][i] = g->re[GR_VY][i];
+  }
+  PetscCall(GritSimRebuild(sim));
+  PetscCall(GritContactForces(&sim->ct, &sim->par, g));
+  if (sim->ct.drag > 0) PetscCall(ApplyDrag(sim));
+  for (PetscInt i = 0; i < g->nown; i++) {
+    g->re[GR_AX][i] = g->fx[i] / g->re[GR_M][i];
+    g->re[GR_AY][i] = g->fy[i] / g->re[GR_M][i];
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimStep(GritSim sim)
+{
+  GritGrains     *g = &sim->gr;
+  GritContact    *ct = &sim->ct;
+  const PetscReal dt = ct->dt, hdt = 0.5 * dt;
+  PetscReal       maxd2 = 0;
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(ct->ev_integrate, 0, 0, 0, 0));
+  {
+    PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *vx = g->re[GR_VX], *vy = g->re[GR_VY], *vpx = g->re[GR_VPX], *vpy = g->re[GR_VPY];
+    const PetscReal *ax = g->re[GR_AX], *ay = g->re[GR_AY], *x0 = g->x0, *y0 = g->y0;
+    for (PetscInt i = 0; i < g->nown; i++) {
+      vx[i] += hdt * ax[i];
+      vy[i] += hdt * ay[i];
+      x[i] += dt * vx[i];
+      y[i] += dt * vy[i];
+      vpx[i] = vx[i] + hdt * ax[i];
+      vpy[i] = vy[i] + hdt * ay[i];
+      {
+        const PetscReal dx = x[i] - x0[i], dy = y[i] - y0[i], d2 = dx * dx + dy * dy;
+        maxd2 = d2 > maxd2 ? d2 : maxd2;
+      }
+    }
+  }
+  PetscCall(PetscLogEventEnd(ct->ev_integrate, 0, 0, 0, 0));
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &maxd2, 1, MPIU_REAL, MPIU_MAX, sim->comm));
+  PetscCheck(!PetscIsInfOrNanReal(maxd2), sim->comm, PETSC_ERR_FP, "NaN or Inf grain position at step %" PetscInt_FMT ", t = %g s", sim->step, (double)sim->t);
+  if (maxd2 > 0.25 * ct->skin * ct->skin) PetscCall(GritSimRebuild(sim));
+  else PetscCall(GritDomainGhostsRefresh(&sim->dom, g));
+  PetscCall(GritContactForces(ct, &sim->par, g));
+  if (ct->drag > 0) PetscCall(ApplyDrag(sim));
+  PetscCall(PetscLogEventBegin(ct->ev_integrate, 0, 0, 0, 0));
+  PetscCall(FinalKick(sim));
+  PetscCall(PetscLogEventEnd(ct->ev_integrate, 0, 0, 0, 0));
+  sim->t += dt;
+  sim->step++;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimRun(GritSim sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogStagePush(sim->stage_run));
+  PetscCall(PetscTime(&sim->mon.wall0));
+  sim->mon.step0 = sim->step;
+  sim->ct.maxov  = 0;
+  PetscCall(GritOutputMaybeWrite(sim));
+  PetscCall(GritMonitorStep(sim, PETSC_TRUE));
+  while (sim->t < sim->t_final - 0.5 * sim->ct.dt && (sim->max_steps < 0 || sim->step < sim->max_steps)) {
+    PetscCall(GritSimStep(sim));
+    PetscCall(GritOutputMaybeWrite(sim));
+    PetscCall(GritMonitorStep(sim, PETSC_FALSE));
+  }
+  PetscCall(GritMonitorStep(sim, PETSC_TRUE));
+  PetscCall(PetscLogStagePop());
+  {
+    PetscReal ov;
+    PetscCall(GritSimMaxOverlap(sim, &ov));
+    PetscCall(PetscPrintf(sim->comm, "grit: done: %" PetscInt_FMT " steps to t = %g s; maximum overlap reached %.4f %% of d (target %.4f %%); %" PetscInt_FMT " neighbour-list builds\n", sim->step, (double)sim->t, (double)(100 * ov / sim->par.d),
+                          (double)(100 * sim->par.ov_target), sim->ct.nbuilds));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimKineticEnergy(GritSim sim, PetscReal *ke)
+{
+  const GritGrains *g = &sim->gr;
+  PetscReal         s = 0;
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < g->nown; i++) s += 0.5 * g->re[GR_M][i] * (PetscSqr(g->re[GR_VX][i]) + PetscSqr(g->re[GR_VY][i]));
+  PetscCallMPI(MPIU_Allreduce(&s, ke, 1, MPIU_REAL, MPIU_SUM, sim->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimMaxOverlap(GritSim sim, PetscReal *ov)
+{
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPIU_Allreduce(&sim->ct.maxov, ov, 1, MPIU_REAL, MPIU_MAX, sim->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A per-grain real field (GR_*) in id order on every rank (tests, small N). */
+PetscErrorCode GritSimGatherById(GritSim sim, PetscInt field, PetscReal *all)
+{
+  const GritGrains *g = &sim->gr;
+  PetscFunctionBeginUser;
+  PetscCall(PetscArrayzero(all, sim->par.N));
+  for (PetscInt i = 0; i < g->nown; i++) all[g->in[GI_ID][i]] = g->re[field][i];
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, all, (PetscMPIInt)sim->par.N, MPIU_REAL, MPIU_SUM, sim->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimView(GritSim sim, PetscViewer v)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerASCIIPrintf(v, "grit %s on %d ranks\n", GRIT_VERSION_STRING, (int)sim->dom.size));
+  PetscCall(GritParamsView(&sim->par, v));
+  PetscCall(PetscViewerASCIIPrintf(v, "Time step %g s (t_c/%g), skin %g m, %" PetscInt_FMT " x %" PetscInt_FMT " cells of %g x %g m\n", (double)sim->ct.dt, (double)(sim->par.tc / sim->ct.dt), (double)sim->ct.skin, sim->ct.ncx, sim->ct.ncy, (double)sim->ct.cw, (double)sim->ct.ch));
+  PetscCall(GritDomainView(&sim->dom, v));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimDestroy(GritSim *sim)
+{
+  PetscFunctionBeginUser;
+  if (!*sim) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(GritContactDestroy(&(*sim)->ct));
+  PetscCall(GritDomainDestroy(&(*sim)->dom));
+  PetscCall(GritGrainsDestroy(&(*sim)->gr));
+  PetscCall(GritOutputDestroy(&(*sim)->out));
+  PetscCall(PetscFree(*sim));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
