@@ -29,9 +29,6 @@ PetscErrorCode GritContactSetUp(GritContact *ct, const GritParams *par, const Gr
   }
   PetscCall(PetscMalloc1(ct->lcx * ct->lcy + 1, &ct->cellstart));
   ct->cellcap = ct->lcx * ct->lcy + 1;
-  PetscCall(PetscLogEventRegister("GritContacts", DM_CLASSID, &ct->ev_force));
-  PetscCall(PetscLogEventRegister("GritNeighList", DM_CLASSID, &ct->ev_list));
-  PetscCall(PetscLogEventRegister("GritIntegrate", DM_CLASSID, &ct->ev_integrate));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -106,7 +103,7 @@ PetscErrorCode GritContactBuildList(GritContact *ct, const GritDomain *dom, Grit
   size_t           nn = 0;
   PetscFunctionBeginUser;
   (void)dom;
-  PetscCall(PetscLogEventBegin(ct->ev_list, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritLog.list, 0, 0, 0, 0));
   PetscCall(EnsureSort(ct, g->cap));
   KeySort(ct, g, n, ct->order);
   for (PetscInt p = 0; p < n; p++) ct->pos[ct->order[p]] = p;
@@ -154,7 +151,7 @@ PetscErrorCode GritContactBuildList(GritContact *ct, const GritDomain *dom, Grit
   ct->nstart[n] = (PetscInt)nn;
   ct->nnbr      = nn;
   ct->nbuilds++;
-  PetscCall(PetscLogEventEnd(ct->ev_list, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritLog.list, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -170,7 +167,7 @@ PetscErrorCode GritContactForces(GritContact *ct, const GritParams *par, GritGra
   const PetscReal  gfac = par->g * (1 - par->rho_f / par->rho_m);
   PetscReal        maxov = ct->maxov;
   PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(ct->ev_force, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritLog.force, 0, 0, 0, 0));
   /* gravity with buoyancy, and the four rigid walls (same spring-dashpot, m_eff = m) */
   for (PetscInt i = 0; i < nown; i++) {
     const PetscReal ri = r[i], xi = x[i], yi = y[i];
@@ -214,13 +211,42 @@ PetscErrorCode GritContactForces(GritContact *ct, const GritParams *par, GritGra
   }
   ct->maxov = maxov;
   PetscCall(PetscLogFlops(30.0 * (PetscLogDouble)ct->nnbr + 20.0 * nown));
-  PetscCall(PetscLogEventEnd(ct->ev_force, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritLog.force, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Brute-force check of the list (tests): every owned-involving pair in contact
- * range r_i + r_j must be in the list exactly once. */
-PetscErrorCode GritContactListBrute(const GritContact *ct, const GritGrains *g, PetscInt *npairs, PetscInt *nmissing)
+/* Elastic energy k ov^2/2 of the contacts and walls of the owned grains; a pair
+ * with a ghost counts one half here (its other half is on the ghost's owner). */
+PetscErrorCode GritContactElasticEnergy(const GritContact *ct, const GritParams *par, const GritGrains *g, PetscReal *pe)
+{
+  const PetscInt   n = g->nown + g->nghost;
+  const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R];
+  PetscReal        s = 0;
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    const PetscReal o[4] = {r[i] - x[i], x[i] + r[i] - par->W, r[i] - y[i], y[i] + r[i] - par->H};
+    for (PetscInt w = 0; w < 4; w++)
+      if (o[w] > 0) s += 0.5 * par->k * o[w] * o[w];
+  }
+  for (PetscInt p = 0; p < n; p++) {
+    const PetscInt i = ct->order[p];
+    for (PetscInt q = ct->nstart[p]; q < ct->nstart[p + 1]; q++) {
+      const PetscInt  j  = ct->nbr[q];
+      const PetscReal dx = x[i] - x[j], dy = y[i] - y[j], rs = r[i] + r[j], d2 = dx * dx + dy * dy;
+      if (d2 < rs * rs) {
+        const PetscReal ov = rs - PetscSqrtReal(d2), w = (i < g->nown && j < g->nown) ? 1 : 0.5;
+        s += w * 0.5 * par->k * ov * ov;
+      }
+    }
+  }
+  *pe = s;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Brute-force check of the list (tests): every pair involving an owned grain with
+ * distance < r_i + r_j + margin must be in the list exactly once (margin = skin
+ * right after a build, 0 later: pairs in contact). */
+PetscErrorCode GritContactListBrute(const GritContact *ct, const GritGrains *g, PetscReal margin, PetscInt *npairs, PetscInt *nmissing)
 {
   const PetscInt   n = g->nown + g->nghost;
   const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R];
@@ -228,7 +254,7 @@ PetscErrorCode GritContactListBrute(const GritContact *ct, const GritGrains *g, 
   PetscFunctionBeginUser;
   for (PetscInt i = 0; i < n; i++)
     for (PetscInt j = i + 1; j < n; j++) {
-      const PetscReal dx = x[i] - x[j], dy = y[i] - y[j], rs = r[i] + r[j] + ct->skin;
+      const PetscReal dx = x[i] - x[j], dy = y[i] - y[j], rs = r[i] + r[j] + margin;
       PetscInt        cnt = 0;
       if (i >= g->nown && j >= g->nown) continue;
       if (dx * dx + dy * dy >= rs * rs) continue;

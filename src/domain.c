@@ -91,9 +91,6 @@ PetscErrorCode GritDomainSetUp(GritDomain *dom, MPI_Comm comm, const GritParams 
   PetscCall(GritDomainRegions(dom));
   PetscCheck(dom->minwidth >= rc, comm, PETSC_ERR_ARG_OUTOFRANGE,
              "A subdomain is %g m wide, less than the contact range %g m (2 a_max + skin): use fewer ranks along one direction (-da_processors_x/y) or a smaller -dem_skin", (double)dom->minwidth, (double)rc);
-  PetscCall(PetscLogEventRegister("GritMigrate", DM_CLASSID, &dom->ev_migrate));
-  PetscCall(PetscLogEventRegister("GritGhostBuild", DM_CLASSID, &dom->ev_ghost_build));
-  PetscCall(PetscLogEventRegister("GritGhostRefresh", DM_CLASSID, &dom->ev_ghost_refresh));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -152,7 +149,7 @@ PetscErrorCode GritDomainMigrate(GritDomain *dom, GritGrains *g, PetscInt Ngloba
 {
   PetscInt nall;
   PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(dom->ev_migrate, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritLog.migrate, 0, 0, 0, 0));
   g->nghost = 0;
   for (PetscInt stage = 0; stage < 2; stage++) {
     const PetscInt   lo = stage ? GD_DOWN : GD_LEFT, hi = stage ? GD_UP : GD_RIGHT;
@@ -194,7 +191,50 @@ PetscErrorCode GritDomainMigrate(GritDomain *dom, GritGrains *g, PetscInt Ngloba
   nall = g->nown;
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &nall, 1, MPIU_INT, MPI_SUM, dom->comm));
   PetscCheck(nall == Nglobal, dom->comm, PETSC_ERR_PLIB, "Grain count changed in migration: %" PetscInt_FMT " grains instead of %" PetscInt_FMT, nall, Nglobal);
-  PetscCall(PetscLogEventEnd(dom->ev_migrate, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritLog.migrate, 0, 0, 0, 0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Send every owned grain to the rank whose region holds it, however far it moved
+ * (after the initial placement is transformed, e.g. flipped). All-to-all. */
+PetscErrorCode GritDomainRedistribute(GritDomain *dom, GritGrains *g, PetscInt Nglobal)
+{
+  PetscMPIInt *scnt, *rcnt, *sdsp, *rdsp, owner;
+  PetscInt    *dest, keep = 0, ntot = 0, nall;
+  PetscReal   *sb, *rb;
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(GritLog.migrate, 0, 0, 0, 0));
+  g->nghost = 0;
+  PetscCall(PetscCalloc4(dom->size, &scnt, dom->size, &rcnt, dom->size + 1, &sdsp, dom->size + 1, &rdsp));
+  PetscCall(PetscMalloc1(g->nown + 1, &dest));
+  for (PetscInt i = 0; i < g->nown; i++) {
+    PetscCall(GritDomainOwnerOf(dom, g->re[GR_X][i], g->re[GR_Y][i], &owner));
+    dest[i] = owner;
+    scnt[owner] += NV_MIGRATE;
+  }
+  PetscCallMPI(MPI_Alltoall(scnt, 1, MPI_INT, rcnt, 1, MPI_INT, dom->comm));
+  for (PetscMPIInt r = 0; r < dom->size; r++) {
+    sdsp[r + 1] = sdsp[r] + scnt[r];
+    rdsp[r + 1] = rdsp[r] + rcnt[r];
+  }
+  PetscCall(PetscMalloc2(sdsp[dom->size] + 1, &sb, rdsp[dom->size] + 1, &rb));
+  for (PetscMPIInt r = 0; r < dom->size; r++) scnt[r] = 0;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    PackFull(g, i, sb + sdsp[dest[i]] + scnt[dest[i]]);
+    scnt[dest[i]] += NV_MIGRATE;
+  }
+  PetscCallMPI(MPI_Alltoallv(sb, scnt, sdsp, MPIU_REAL, rb, rcnt, rdsp, MPIU_REAL, dom->comm));
+  ntot = rdsp[dom->size] / NV_MIGRATE;
+  PetscCall(GritGrainsReserve(g, ntot));
+  for (PetscInt k = 0; k < ntot; k++) UnpackFull(g, keep++, rb + NV_MIGRATE * k);
+  g->nown = keep;
+  nall    = g->nown;
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &nall, 1, MPIU_INT, MPI_SUM, dom->comm));
+  PetscCheck(nall == Nglobal, dom->comm, PETSC_ERR_PLIB, "Grain count changed in redistribution: %" PetscInt_FMT " grains instead of %" PetscInt_FMT, nall, Nglobal);
+  PetscCall(PetscFree2(sb, rb));
+  PetscCall(PetscFree(dest));
+  PetscCall(PetscFree4(scnt, rcnt, sdsp, rdsp));
+  PetscCall(PetscLogEventEnd(GritLog.migrate, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -282,9 +322,9 @@ static PetscErrorCode GhostStages(GritDomain *dom, GritGrains *g, PetscBool full
 PetscErrorCode GritDomainGhostsBuild(GritDomain *dom, GritGrains *g)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(dom->ev_ghost_build, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritLog.ghost_build, 0, 0, 0, 0));
   PetscCall(GhostStages(dom, g, PETSC_TRUE));
-  PetscCall(PetscLogEventEnd(dom->ev_ghost_build, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritLog.ghost_build, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -292,9 +332,9 @@ PetscErrorCode GritDomainGhostsRefresh(GritDomain *dom, GritGrains *g)
 {
   PetscFunctionBeginUser;
   if (dom->size == 1) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(PetscLogEventBegin(dom->ev_ghost_refresh, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritLog.ghost_refresh, 0, 0, 0, 0));
   PetscCall(GhostStages(dom, g, PETSC_FALSE));
-  PetscCall(PetscLogEventEnd(dom->ev_ghost_refresh, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritLog.ghost_refresh, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -83,12 +83,12 @@ typedef struct {
   PetscInt    nrecv[4], recvoff[4];
   PetscReal  *sbuf[4], *rbuf[4];
   PetscInt    sbufcap[4], rbufcap[4];
-  PetscLogEvent ev_migrate, ev_ghost_build, ev_ghost_refresh;
 } GritDomain;
 
 PetscErrorCode GritDomainSetUp(GritDomain *, MPI_Comm, const GritParams *, PetscReal rc);
 PetscErrorCode GritDomainOwnerOf(const GritDomain *, PetscReal x, PetscReal y, PetscMPIInt *rank);
 PetscErrorCode GritDomainMigrate(GritDomain *, GritGrains *, PetscInt Nglobal);
+PetscErrorCode GritDomainRedistribute(GritDomain *, GritGrains *, PetscInt Nglobal);
 PetscErrorCode GritDomainGhostsBuild(GritDomain *, GritGrains *);
 PetscErrorCode GritDomainGhostsRefresh(GritDomain *, GritGrains *);
 PetscErrorCode GritDomainView(const GritDomain *, PetscViewer);
@@ -110,7 +110,6 @@ typedef struct {
   PetscInt   nbuilds;
   PetscReal  maxov;             /* running maximum overlap (m) over owned-grain contacts */
   PetscReal  drag;              /* extra linear drag (1/s), only while settling */
-  PetscLogEvent ev_force, ev_list, ev_integrate;
 } GritContact;
 
 PetscErrorCode GritContactSetUp(GritContact *, const GritParams *, const GritDomain *);
@@ -118,7 +117,8 @@ PetscErrorCode GritContactSortOwned(GritContact *, const GritDomain *, GritGrain
 PetscErrorCode GritContactBuildList(GritContact *, const GritDomain *, GritGrains *);
 PetscErrorCode GritContactForces(GritContact *, const GritParams *, GritGrains *);
 PetscErrorCode GritContactDestroy(GritContact *);
-PetscErrorCode GritContactListBrute(const GritContact *, const GritGrains *, PetscInt *npairs, PetscInt *nmissing);
+PetscErrorCode GritContactElasticEnergy(const GritContact *, const GritParams *, const GritGrains *, PetscReal *);
+PetscErrorCode GritContactListBrute(const GritContact *, const GritGrains *, PetscReal margin, PetscInt *npairs, PetscInt *nmissing);
 
 /* ------------------------------------------------------------------ */
 /* Initial state */
@@ -151,7 +151,6 @@ typedef struct {
   PetscReal *times;
   PetscInt   timescap;
   PetscBool  enabled;
-  PetscLogEvent ev_write;
 } GritOutput;
 
 /* ------------------------------------------------------------------ */
@@ -161,6 +160,14 @@ typedef struct {
   PetscLogDouble wall0;
   PetscInt      step0;
 } GritMonitor;
+
+/* Log stages and events, registered once per process (GritLogRegister). */
+typedef struct {
+  PetscLogStage settle, run, io;
+  PetscLogEvent migrate, ghost_build, ghost_refresh, force, list, integrate, write;
+} GritLogIds;
+extern GritLogIds GritLog;
+PetscErrorCode    GritLogRegister(void);
 
 typedef struct _n_GritSim *GritSim;
 struct _n_GritSim {
@@ -175,7 +182,6 @@ struct _n_GritSim {
   PetscReal   t, t_final;
   PetscInt    step, max_steps;
   PetscBool   need_rebuild;
-  PetscLogStage stage_settle, stage_run, stage_io;
 };
 
 PetscErrorCode GritParamsSetFromOptions(GritParams *, MPI_Comm);
@@ -192,6 +198,7 @@ PetscErrorCode GritSimView(GritSim, PetscViewer);
 PetscErrorCode GritSimDestroy(GritSim *);
 PetscErrorCode GritSimAddGrain(GritSim, PetscInt id, PetscReal x, PetscReal y, PetscReal vx, PetscReal vy, PetscReal r);
 PetscErrorCode GritSimKineticEnergy(GritSim, PetscReal *);
+PetscErrorCode GritSimEnergy(GritSim, PetscReal *); /* kinetic + elastic + gravitational */
 PetscErrorCode GritSimGatherById(GritSim, PetscInt field, PetscReal *all); /* all[N] on every rank */
 PetscErrorCode GritSimMaxOverlap(GritSim, PetscReal *);
 

@@ -101,7 +101,7 @@ static PetscErrorCode Settle(GritSim sim)
   const PetscReal   tmin  = PetscSqrtReal(2 * p->H / PetscMax(p->g, PETSC_SMALL)) * 0.25;
   PetscReal         ke    = 0;
   PetscFunctionBeginUser;
-  PetscCall(PetscLogStagePush(sim->stage_settle));
+  PetscCall(PetscLogStagePush(GritLog.settle));
   sim->ct.drag = sim->init.settle_drag >= 0 ? sim->init.settle_drag : 0.5 * PetscSqrtReal(p->g / p->d);
   PetscCall(GritSimPrime(sim));
   while (sim->t < sim->init.settle_tmax) {
@@ -128,6 +128,7 @@ static PetscErrorCode Flip(GritSim sim)
     g->re[GR_X][i] = sim->par.W - g->re[GR_X][i];
     g->re[GR_Y][i] = sim->par.H - g->re[GR_Y][i];
   }
+  PetscCall(GritDomainRedistribute(&sim->dom, g, sim->par.N));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -147,7 +147,7 @@ PetscErrorCode GritOutputWriteSnapshot(GritSim sim, const char *path, const char
   PetscInt    nranks = sim->dom.size, step = sim->step, N = sim->par.N;
   PetscReal   t = sim->t;
   PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(sim->out.ev_write, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritLog.write, 0, 0, 0, 0));
   PetscCall(PetscSNPrintf(tmp, sizeof(tmp), "%s.tmp", path));
   PetscCall(PetscViewerHDF5Open(sim->comm, tmp, FILE_MODE_WRITE, &v));
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/", "grit_version", PETSC_STRING, GRIT_VERSION_STRING));
@@ -176,7 +176,7 @@ PetscErrorCode GritOutputWriteSnapshot(GritSim sim, const char *path, const char
   PetscCall(PetscViewerDestroy(&v));
   if (!sim->dom.rank) PetscCheck(!rename(tmp, path), PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Could not rename %s to %s", tmp, path);
   PetscCallMPI(MPI_Barrier(sim->comm));
-  PetscCall(PetscLogEventEnd(sim->out.ev_write, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritLog.write, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -226,7 +226,7 @@ PetscErrorCode GritOutputMaybeWrite(GritSim sim)
   if (!due) PetscFunctionReturn(PETSC_SUCCESS);
   if (out->interval > 0)
     while (out->next_t <= sim->t + 0.5 * sim->ct.dt) out->next_t += out->interval;
-  PetscCall(PetscLogStagePush(sim->stage_io));
+  PetscCall(PetscLogStagePush(GritLog.io));
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/snap_%05" PetscInt_FMT ".h5", out->dir, out->count));
   PetscCall(GritOutputWriteSnapshot(sim, path, NULL));
   if (out->count >= out->timescap) {

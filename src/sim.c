@@ -9,15 +9,33 @@
  */
 #include "grit.h"
 
+GritLogIds GritLog;
+
+PetscErrorCode GritLogRegister(void)
+{
+  static PetscBool done = PETSC_FALSE;
+  PetscFunctionBeginUser;
+  if (done) PetscFunctionReturn(PETSC_SUCCESS);
+  done = PETSC_TRUE;
+  PetscCall(PetscLogStageRegister("Settle", &GritLog.settle));
+  PetscCall(PetscLogStageRegister("Run", &GritLog.run));
+  PetscCall(PetscLogStageRegister("Output", &GritLog.io));
+  PetscCall(PetscLogEventRegister("GritMigrate", DM_CLASSID, &GritLog.migrate));
+  PetscCall(PetscLogEventRegister("GritGhostBuild", DM_CLASSID, &GritLog.ghost_build));
+  PetscCall(PetscLogEventRegister("GritGhostRefresh", DM_CLASSID, &GritLog.ghost_refresh));
+  PetscCall(PetscLogEventRegister("GritContacts", DM_CLASSID, &GritLog.force));
+  PetscCall(PetscLogEventRegister("GritNeighList", DM_CLASSID, &GritLog.list));
+  PetscCall(PetscLogEventRegister("GritIntegrate", DM_CLASSID, &GritLog.integrate));
+  PetscCall(PetscLogEventRegister("GritWrite", DM_CLASSID, &GritLog.write));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritSimCreate(MPI_Comm comm, GritSim *sim)
 {
   PetscFunctionBeginUser;
+  PetscCall(GritLogRegister());
   PetscCall(PetscNew(sim));
   (*sim)->comm = comm;
-  PetscCall(PetscLogStageRegister("Settle", &(*sim)->stage_settle));
-  PetscCall(PetscLogStageRegister("Run", &(*sim)->stage_run));
-  PetscCall(PetscLogStageRegister("Output", &(*sim)->stage_io));
-  PetscCall(PetscLogEventRegister("GritWrite", DM_CLASSID, &(*sim)->out.ev_write));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -157,7 +175,7 @@ PetscErrorCode GritSimStep(GritSim sim)
   const PetscReal dt = ct->dt, hdt = 0.5 * dt;
   PetscReal       maxd2 = 0;
   PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(ct->ev_integrate, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritLog.integrate, 0, 0, 0, 0));
   {
     PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *vx = g->re[GR_VX], *vy = g->re[GR_VY], *vpx = g->re[GR_VPX], *vpy = g->re[GR_VPY];
     const PetscReal *ax = g->re[GR_AX], *ay = g->re[GR_AY], *x0 = g->x0, *y0 = g->y0;
@@ -174,16 +192,16 @@ PetscErrorCode GritSimStep(GritSim sim)
       }
     }
   }
-  PetscCall(PetscLogEventEnd(ct->ev_integrate, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritLog.integrate, 0, 0, 0, 0));
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &maxd2, 1, MPIU_REAL, MPIU_MAX, sim->comm));
   PetscCheck(!PetscIsInfOrNanReal(maxd2), sim->comm, PETSC_ERR_FP, "NaN or Inf grain position at step %" PetscInt_FMT ", t = %g s", sim->step, (double)sim->t);
   if (maxd2 > 0.25 * ct->skin * ct->skin) PetscCall(GritSimRebuild(sim));
   else PetscCall(GritDomainGhostsRefresh(&sim->dom, g));
   PetscCall(GritContactForces(ct, &sim->par, g));
   if (ct->drag > 0) PetscCall(ApplyDrag(sim));
-  PetscCall(PetscLogEventBegin(ct->ev_integrate, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritLog.integrate, 0, 0, 0, 0));
   PetscCall(FinalKick(sim));
-  PetscCall(PetscLogEventEnd(ct->ev_integrate, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritLog.integrate, 0, 0, 0, 0));
   sim->t += dt;
   sim->step++;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -192,7 +210,7 @@ PetscErrorCode GritSimStep(GritSim sim)
 PetscErrorCode GritSimRun(GritSim sim)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscLogStagePush(sim->stage_run));
+  PetscCall(PetscLogStagePush(GritLog.run));
   PetscCall(PetscTime(&sim->mon.wall0));
   sim->mon.step0 = sim->step;
   sim->ct.maxov  = 0;
@@ -221,6 +239,19 @@ PetscErrorCode GritSimKineticEnergy(GritSim sim, PetscReal *ke)
   PetscFunctionBeginUser;
   for (PetscInt i = 0; i < g->nown; i++) s += 0.5 * g->re[GR_M][i] * (PetscSqr(g->re[GR_VX][i]) + PetscSqr(g->re[GR_VY][i]));
   PetscCallMPI(MPIU_Allreduce(&s, ke, 1, MPIU_REAL, MPIU_SUM, sim->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimEnergy(GritSim sim, PetscReal *en)
+{
+  const GritGrains *g = &sim->gr;
+  const PetscReal   gfac = sim->par.g * (1 - sim->par.rho_f / sim->par.rho_m);
+  PetscReal         s = 0, pe;
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < g->nown; i++) s += 0.5 * g->re[GR_M][i] * (PetscSqr(g->re[GR_VX][i]) + PetscSqr(g->re[GR_VY][i])) + g->re[GR_M][i] * gfac * g->re[GR_Y][i];
+  PetscCall(GritContactElasticEnergy(&sim->ct, &sim->par, g, &pe));
+  s += pe;
+  PetscCallMPI(MPIU_Allreduce(&s, en, 1, MPIU_REAL, MPIU_SUM, sim->comm));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

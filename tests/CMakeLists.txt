@@ -1,1 +1,27 @@
+# Unit and verification tests. 2-rank tests run under mpiexec -n 2.
+set(MPIEXEC_ARGS --oversubscribe)
+function(grit_test name)
+  add_executable(${name} ${name}.c)
+  target_link_libraries(${name} PRIVATE gritcore)
+endfunction()
 
+grit_test(test_collision)
+add_test(NAME collision COMMAND test_collision)
+
+grit_test(test_neighbors)
+add_test(NAME neighbors_1rank COMMAND test_neighbors)
+add_test(NAME neighbors_2ranks_2x1 COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -n 2 $<TARGET_FILE:test_neighbors> -da_processors_x 2 -da_processors_y 1)
+add_test(NAME neighbors_2ranks_1x2 COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -n 2 $<TARGET_FILE:test_neighbors> -da_processors_x 1 -da_processors_y 2)
+add_test(NAME neighbors_3ranks_3x1 COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -n 3 $<TARGET_FILE:test_neighbors> -da_processors_x 3 -da_processors_y 1)
+
+foreach(case parallel migration roundtrip packing badoptions)
+  add_test(NAME ${case} COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/grit_cases.py ${case}
+           --grit $<TARGET_FILE:grit> --mpiexec ${MPIEXEC_EXECUTABLE} --workdir ${CMAKE_CURRENT_BINARY_DIR}/work)
+endforeach()
+
+# Python analysis package
+add_test(NAME python_analysis COMMAND ${Python3_EXECUTABLE} -m pytest -q ${PROJECT_SOURCE_DIR}/python/tests
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/python)
+
+get_property(grit_tests DIRECTORY PROPERTY TESTS)
+set_tests_properties(${grit_tests} PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1" TIMEOUT 600)
