@@ -94,10 +94,10 @@ PetscErrorCode GritContactSortOwned(GritContact *ct, const GritDomain *dom, Grit
 }
 
 /* Half neighbour list over owned + ghost grains within r_i + r_j + skin. */
-PetscErrorCode GritContactBuildList(GritContact *ct, const GritDomain *dom, GritGrains *g)
+PetscErrorCode GritContactBuildList(GritContact *ct, const GritParams *par, const GritDomain *dom, GritGrains *g)
 {
   const PetscInt   n = g->nown + g->nghost, nown = g->nown;
-  const PetscReal *x, *y, *r, skin = ct->skin;
+  const PetscReal *x, *y, *r, *m, skin = ct->skin, cd = par->cdamp;
   const PetscInt   lcx = ct->lcx, lcy = ct->lcy;
   const PetscInt  *cs, *order;
   size_t           nn = 0;
@@ -107,15 +107,15 @@ PetscErrorCode GritContactBuildList(GritContact *ct, const GritDomain *dom, Grit
   PetscCall(EnsureSort(ct, g->cap));
   KeySort(ct, g, n, ct->order);
   for (PetscInt p = 0; p < n; p++) ct->pos[ct->order[p]] = p;
-  x = g->re[GR_X]; y = g->re[GR_Y]; r = g->re[GR_R];
+  x = g->re[GR_X]; y = g->re[GR_Y]; r = g->re[GR_R]; m = g->re[GR_M];
   cs = ct->cellstart; order = ct->order;
   if (!ct->nbrcap) {
     ct->nbrcap = (size_t)(8 * n + 64);
-    PetscCall(PetscMalloc1(ct->nbrcap, &ct->nbr));
+    PetscCall(PetscMalloc2(ct->nbrcap, &ct->nbr, ct->nbrcap, &ct->gam));
   }
   for (PetscInt p = 0; p < n; p++) {
     const PetscInt  i = order[p], c = ct->cellof[i], cx = c % lcx, cy = c / lcx;
-    const PetscReal xi = x[i], yi = y[i], ri = r[i] + skin;
+    const PetscReal xi = x[i], yi = y[i], ri = r[i] + skin, mi = m[i];
     const PetscBool gi = (PetscBool)(i >= nown);
     /* forward half stencil in key order: rest of own cell, then (+1,0), (-1,+1), (0,+1), (+1,+1) */
     const PetscInt  ox[5] = {0, 1, -1, 0, 1}, oy[5] = {0, 0, 1, 1, 1};
@@ -129,10 +129,13 @@ PetscErrorCode GritContactBuildList(GritContact *ct, const GritDomain *dom, Grit
     if (nn + (size_t)cand > ct->nbrcap) {
       PetscInt *b;
       ct->nbrcap = PetscMax(2 * ct->nbrcap, nn + (size_t)cand);
-      PetscCall(PetscMalloc1(ct->nbrcap, &b));
+      PetscReal *c;
+      PetscCall(PetscMalloc2(ct->nbrcap, &b, ct->nbrcap, &c));
       PetscCall(PetscArraycpy(b, ct->nbr, nn));
-      PetscCall(PetscFree(ct->nbr));
+      PetscCall(PetscArraycpy(c, ct->gam, nn));
+      PetscCall(PetscFree2(ct->nbr, ct->gam));
       ct->nbr = b;
+      ct->gam = c;
     }
     for (PetscInt s = 0; s < 5; s++) {
       const PetscInt qx = cx + ox[s], qy = cy + oy[s];
@@ -144,7 +147,10 @@ PetscErrorCode GritContactBuildList(GritContact *ct, const GritDomain *dom, Grit
         const PetscInt  j  = order[q];
         const PetscReal dx = xi - x[j], dy = yi - y[j], rs = ri + r[j];
         if (gi && j >= nown) continue;
-        if (dx * dx + dy * dy < rs * rs) ct->nbr[nn++] = j;
+        if (dx * dx + dy * dy < rs * rs) { /* dashpot coefficient of the pair, fixed while listed */
+          ct->gam[nn]   = cd * PetscSqrtReal(mi * m[j] / (mi + m[j]));
+          ct->nbr[nn++] = j;
+        }
       }
     }
   }
@@ -163,6 +169,7 @@ PetscErrorCode GritContactForces(GritContact *ct, const GritParams *par, GritGra
   const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *vpx = g->re[GR_VPX], *vpy = g->re[GR_VPY], *r = g->re[GR_R], *m = g->re[GR_M];
   PetscReal       *fx = g->fx, *fy = g->fy;
   const PetscInt  *order = ct->order, *ns = ct->nstart, *nbr = ct->nbr;
+  const PetscReal *gam = ct->gam;
   const PetscReal  k = par->k, cd = par->cdamp, W = par->W, H = par->H;
   const PetscReal  gfac = par->g * (1 - par->rho_f / par->rho_m);
   PetscReal        maxov = ct->maxov;
@@ -187,7 +194,7 @@ PetscErrorCode GritContactForces(GritContact *ct, const GritParams *par, GritGra
   /* pair forces over the half list, in key order */
   for (PetscInt p = 0; p < n; p++) {
     const PetscInt  i = order[p];
-    const PetscReal xi = x[i], yi = y[i], ri = r[i], mi = m[i], vxi = vpx[i], vyi = vpy[i];
+    const PetscReal xi = x[i], yi = y[i], ri = r[i], vxi = vpx[i], vyi = vpy[i];
     PetscReal       fxi = 0, fyi = 0;
     for (PetscInt q = ns[p]; q < ns[p + 1]; q++) {
       const PetscInt  j  = nbr[q];
@@ -197,8 +204,7 @@ PetscErrorCode GritContactForces(GritContact *ct, const GritParams *par, GritGra
         const PetscReal dist = PetscSqrtReal(rsq), inv = 1 / dist, ov = rs - dist;
         const PetscReal nx = dx * inv, ny = dy * inv;
         const PetscReal vn = (vxi - vpx[j]) * nx + (vyi - vpy[j]) * ny;
-        const PetscReal mj = m[j], meff = mi * mj / (mi + mj);
-        const PetscReal fn = k * ov - cd * PetscSqrtReal(meff) * vn;
+        const PetscReal fn = k * ov - gam[q] * vn;
         fxi += fn * nx;
         fyi += fn * ny;
         fx[j] -= fn * nx;
@@ -277,6 +283,6 @@ PetscErrorCode GritContactDestroy(GritContact *ct)
   PetscCall(PetscFree(ct->cellstart));
   PetscCall(PetscFree4(ct->cellof, ct->perm, ct->order, ct->pos));
   PetscCall(PetscFree(ct->nstart));
-  PetscCall(PetscFree(ct->nbr));
+  PetscCall(PetscFree2(ct->nbr, ct->gam));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

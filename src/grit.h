@@ -106,6 +106,7 @@ typedef struct {
   PetscInt  *cellstart, cellcap;
   PetscInt  *cellof, *perm, *order, *pos, sortcap;
   PetscInt  *nstart, *nbr;
+  PetscReal *gam;               /* dashpot coefficient per listed pair, 2 zeta sqrt(k m_eff) */
   size_t     nbrcap, nnbr;
   PetscInt   nbuilds;
   PetscReal  maxov;             /* running maximum overlap (m) over owned-grain contacts */
@@ -114,7 +115,7 @@ typedef struct {
 
 PetscErrorCode GritContactSetUp(GritContact *, const GritParams *, const GritDomain *);
 PetscErrorCode GritContactSortOwned(GritContact *, const GritDomain *, GritGrains *);
-PetscErrorCode GritContactBuildList(GritContact *, const GritDomain *, GritGrains *);
+PetscErrorCode GritContactBuildList(GritContact *, const GritParams *, const GritDomain *, GritGrains *);
 PetscErrorCode GritContactForces(GritContact *, const GritParams *, GritGrains *);
 PetscErrorCode GritContactDestroy(GritContact *);
 PetscErrorCode GritContactElasticEnergy(const GritContact *, const GritParams *, const GritGrains *, PetscReal *);
@@ -159,6 +160,8 @@ typedef struct {
   PetscInt      every;
   PetscLogDouble wall0;
   PetscInt      step0;
+  PetscInt      warmup;    /* steps excluded from the timing line */
+  PetscLogDouble wallw;    /* wall time at the end of the warm-up */
 } GritMonitor;
 
 /* Log stages and events, registered once per process (GritLogRegister). */
@@ -189,6 +192,7 @@ PetscErrorCode GritParamsView(const GritParams *, PetscViewer);
 
 PetscErrorCode GritSimCreate(MPI_Comm, GritSim *);
 PetscErrorCode GritSimSetFromOptions(GritSim);
+PetscErrorCode GritCheckUnusedOptions(MPI_Comm); /* with -options_left: unused options are errors */
 PetscErrorCode GritSimSetUp(GritSim);            /* domain, contact, initial state */
 PetscErrorCode GritSimRebuild(GritSim);          /* migrate, sort, ghosts, lists */
 PetscErrorCode GritSimPrime(GritSim);            /* forces at t0 */

@@ -9,6 +9,8 @@ PetscErrorCode GritMonitorSetFromOptions(GritMonitor *mon, MPI_Comm comm)
   PetscOptionsBegin(comm, "grit_", "Monitoring", "grit");
   PetscCall(PetscOptionsBool("-monitor", "Print progress: time, steps/s, ETA, kinetic energy, max overlap, grains per rank", "", mon->on, &mon->on, NULL));
   PetscCall(PetscOptionsInt("-monitor_every", "Steps between progress lines (-)", "", mon->every, &mon->every, NULL));
+  mon->warmup = 0;
+  PetscCall(PetscOptionsInt("-timing_warmup", "Steps of the run excluded from the final timing line (-)", "", mon->warmup, &mon->warmup, NULL));
   PetscOptionsEnd();
   PetscCheck(mon->every >= 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -grit_monitor_every = %" PetscInt_FMT " is out of range: allowed >= 1", mon->every);
   PetscCall(PetscTime(&mon->wall0));

@@ -94,11 +94,42 @@ PetscErrorCode GritSimAddGrain(GritSim sim, PetscInt id, PetscReal x, PetscReal 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* With -options_left, an option nobody used after set-up is a typo: fail before computing. */
+PetscErrorCode GritCheckUnusedOptions(MPI_Comm comm)
+{
+  PetscBool strict = PETSC_FALSE;
+  PetscInt  n;
+  char    **names, **values;
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsHasName(NULL, NULL, "-options_left", &strict));
+  if (!strict) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscOptionsLeftGet(NULL, &n, &names, &values));
+  for (PetscInt i = 0; i < n; i++) {
+    PetscBool later = PETSC_FALSE;
+    /* read by PETSc itself at finalize */
+    const char *lateopts[] = {"log_view", "options_left", "malloc_dump", "malloc_debug", "memory_view", "log_view_memory", NULL};
+    for (const char **o = lateopts; *o; o++) {
+      PetscBool eq;
+      PetscCall(PetscStrcmp(names[i], *o, &eq));
+      later = (PetscBool)(later || eq);
+    }
+    if (!later) {
+      char msg[512];
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Unknown or unused option -%s%s%s (check its spelling; -help lists every option)", names[i], values[i] ? " " : "", values[i] ? values[i] : ""));
+      PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
+      SETERRQ(comm, PETSC_ERR_ARG_WRONG, "%s", msg);
+    }
+  }
+  PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritSimSetUp(GritSim sim)
 {
   PetscFunctionBeginUser;
   PetscCall(GritDomainSetUp(&sim->dom, sim->comm, &sim->par, sim->ct.rc));
   PetscCall(GritContactSetUp(&sim->ct, &sim->par, &sim->dom));
+  PetscCall(GritCheckUnusedOptions(sim->comm)); /* every module has read its options now */
   PetscCall(GritOutputPrepare(sim));
   PetscCall(GritInitApply(sim));
   PetscCall(GritSimPrime(sim));
@@ -113,7 +144,7 @@ PetscErrorCode GritSimRebuild(GritSim sim)
   PetscCall(GritDomainMigrate(&sim->dom, g, sim->par.N));
   PetscCall(GritContactSortOwned(&sim->ct, &sim->dom, g));
   PetscCall(GritDomainGhostsBuild(&sim->dom, g));
-  PetscCall(GritContactBuildList(&sim->ct, &sim->dom, g));
+  PetscCall(GritContactBuildList(&sim->ct, &sim->par, &sim->dom, g));
   PetscCall(PetscArraycpy(g->x0, g->re[GR_X], g->nown));
   PetscCall(PetscArraycpy(g->y0, g->re[GR_Y], g->nown));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -216,13 +247,27 @@ PetscErrorCode GritSimRun(GritSim sim)
   sim->ct.maxov  = 0;
   PetscCall(GritOutputMaybeWrite(sim));
   PetscCall(GritMonitorStep(sim, PETSC_TRUE));
+  sim->mon.wallw = sim->mon.wall0;
   while (sim->t < sim->t_final - 0.5 * sim->ct.dt && (sim->max_steps < 0 || sim->step < sim->max_steps)) {
+    if (sim->step - sim->mon.step0 == sim->mon.warmup && sim->mon.warmup > 0) {
+      PetscCallMPI(MPI_Barrier(sim->comm));
+      PetscCall(PetscTime(&sim->mon.wallw));
+    }
     PetscCall(GritSimStep(sim));
     PetscCall(GritOutputMaybeWrite(sim));
     PetscCall(GritMonitorStep(sim, PETSC_FALSE));
   }
   PetscCall(GritMonitorStep(sim, PETSC_TRUE));
   PetscCall(PetscLogStagePop());
+  {
+    PetscLogDouble now;
+    const PetscInt timed = sim->step - sim->mon.step0 - sim->mon.warmup;
+    PetscCallMPI(MPI_Barrier(sim->comm));
+    PetscCall(PetscTime(&now));
+    if (timed > 0)
+      PetscCall(PetscPrintf(sim->comm, "grit: timing: %.4f s for %" PetscInt_FMT " steps after %" PetscInt_FMT " warm-up steps: %.4f us per grain-step on %d ranks\n", (double)(now - sim->mon.wallw), timed, sim->mon.warmup,
+                            (double)(1e6 * (now - sim->mon.wallw) / ((PetscReal)timed * sim->par.N)), (int)sim->dom.size));
+  }
   {
     PetscReal ov;
     PetscCall(GritSimMaxOverlap(sim, &ov));
