@@ -13,7 +13,8 @@ int main(int argc, char **argv)
   PetscCall(PetscOptionsHasHelp(NULL, &help_only));
   PetscCall(GritSimCreate(PETSC_COMM_WORLD, &sim));
   PetscCall(GritSimSetFromOptions(sim));
-  if (help_only) {
+  if (help_only) { /* list the grid (-da_, -grid_) options too, then stop */
+    PetscCall(GritDomainSetUp(&sim->dom, sim->comm, &sim->par, sim->ct.rc));
     PetscCall(GritSimDestroy(&sim));
     PetscCall(PetscFinalize());
     return 0;

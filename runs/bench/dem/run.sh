@@ -31,7 +31,7 @@ for N in 180000 45000; do
         -da_processors_x $P -da_processors_y 1 -log_view > "$gl" 2>&1
       px=$([ $P -eq 2 ] && echo 2 || echo '*')
       (cd "$out" && mpi $P lmp -in "$lin" -var NX $NX -var NYC $NYC -var a 1.0 -var JLO 0 -var WARM 200 -var NRUN 2000 -var PX "$px" -log none > "$ll" 2>&1)
-      g=$(awk '/grit: timing:/{print $(NF-5)}' "$gl")
+      g=$(sed -n 's/.*: \([0-9.]*\) us per grain-step.*/\1/p' "$gl")
       lt=$(awk '/^Loop time/{t=$4} END{print t}' "$ll")
       l=$(awk -v t=$lt -v n=$N 'BEGIN{printf "%.4f", 1e6*t/(2000*n)}')
       ratio=$(awk -v a=$g -v b=$l 'BEGIN{printf "%.2f", b/a}')
@@ -43,5 +43,7 @@ for N in 180000 45000; do
   effl=$(awk -v a=${L[$N-1]} -v b=${L[$N-2]} 'BEGIN{printf "%.1f", 100*a/(2*b)}')
   echo "# $N grains: 2-rank parallel efficiency grit $eff %, LAMMPS $effl % (last repeat)"
 done
-echo "# grit -log_view breakdown (180000 grains, 1 rank):"
-grep -E "^Grit(Contacts|NeighList|Migrate|GhostBuild|GhostRefresh|Integrate|Write) " "$out/grit-180000-1-$reps.log" | awk '{printf "#   %-16s %6s calls %10s s  %3s %% of time\n", $1, $2, $4, $(NF-9)}'
+for P in 1 2; do
+  echo "# grit -log_view, stage Run (180000 grains, $P rank(s)): event, calls, max time (s), % of stage time"
+  awk '/Event Stage 2: Run/{on=1} on && /^Grit/{printf "#   %-16s %6s %10s %4s %%\n", $1, $2, $4, $(NF-5)}' "$out/grit-180000-$P-$reps.log"
+done
