@@ -19,7 +19,8 @@ set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python with Debian's num
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 
 add_library(gritcore STATIC
-  src/params.c src/grains.c src/domain.c src/contact.c src/init.c src/io.c src/monitor.c src/sim.c)
+  src/params.c src/grains.c src/domain.c src/contact.c src/init.c src/io.c src/monitor.c src/sim.c
+  src/fluid.c src/pressure.c)
 target_include_directories(gritcore PUBLIC src)
 target_link_libraries(gritcore PUBLIC PkgConfig::PETSC PkgConfig::HDF5 MPI::MPI_C m)
 target_compile_options(gritcore PRIVATE -Wall -Wextra -Wno-unused-parameter)
@@ -36,3 +37,4 @@ target_link_libraries(grit PRIVATE gritcore)
 
 enable_testing()
 add_subdirectory(tests)
+add_subdirectory(runs/bench/pressure)

@@ -161,41 +161,44 @@ PetscErrorCode GritContactBuildList(GritContact *ct, const GritParams *par, cons
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Contact, wall and gravity forces on the owned grains (ghost slots get garbage).
- * Dashpots use the predicted end-of-step velocity VP (see docs/model.md). */
-PetscErrorCode GritContactForces(GritContact *ct, const GritParams *par, GritGrains *g)
+/* Contact, wall and gravity forces. PN (a compile-time constant at each call)
+ * also sums the repulsive normal force on each grain, for the plate friction;
+ * the two instances keep the pair loop free of option branches. */
+static inline __attribute__((always_inline)) void ForceKernel(GritContact *ct, const GritParams *par, GritGrains *g, const int PN)
 {
   const PetscInt   nown = g->nown, n = g->nown + g->nghost;
   const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *vpx = g->re[GR_VPX], *vpy = g->re[GR_VPY], *r = g->re[GR_R], *m = g->re[GR_M];
-  PetscReal       *fx = g->fx, *fy = g->fy;
+  PetscReal       *fx = g->fx, *fy = g->fy, *pn = g->fcap;
   const PetscInt  *order = ct->order, *ns = ct->nstart, *nbr = ct->nbr;
   const PetscReal *gam = ct->gam;
-  const PetscReal  k = par->k, cd = par->cdamp, W = par->W, H = par->H;
+  const PetscReal  k = par->k, cd = par->cdamp, W = par->W, H = par->H, fy0 = par->floor_y, fv = par->floor_v;
   const PetscReal  gfac = par->g * (1 - par->rho_f / par->rho_m);
   PetscReal        maxov = ct->maxov;
-  PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(GritLog.force, 0, 0, 0, 0));
   /* gravity with buoyancy, and the four rigid walls (same spring-dashpot, m_eff = m) */
   for (PetscInt i = 0; i < nown; i++) {
     const PetscReal ri = r[i], xi = x[i], yi = y[i];
-    const PetscReal ol = ri - xi, orr = xi + ri - W, ob = ri - yi, ot = yi + ri - H;
-    PetscReal       fxi = 0, fyi = -m[i] * gfac;
+    const PetscReal ol = ri - xi, orr = xi + ri - W, ob = ri - (yi - fy0), ot = yi + ri - H;
+    PetscReal       fxi = 0, fyi = -m[i] * gfac, pni = 0;
     if (ol > 0 || orr > 0 || ob > 0 || ot > 0) {
       const PetscReal gw = cd * PetscSqrtReal(m[i]);
-      if (ol > 0) { fxi += k * ol - gw * vpx[i]; maxov = PetscMax(maxov, ol); }
-      if (orr > 0) { fxi -= k * orr + gw * vpx[i]; maxov = PetscMax(maxov, orr); }
-      if (ob > 0) { fyi += k * ob - gw * vpy[i]; maxov = PetscMax(maxov, ob); }
-      if (ot > 0) { fyi -= k * ot + gw * vpy[i]; maxov = PetscMax(maxov, ot); }
+      if (ol > 0) { fxi += k * ol - gw * vpx[i]; maxov = PetscMax(maxov, ol); pni += k * ol; }
+      if (orr > 0) { fxi -= k * orr + gw * vpx[i]; maxov = PetscMax(maxov, orr); pni += k * orr; }
+      if (ob > 0) { fyi += k * ob - gw * (vpy[i] - fv); maxov = PetscMax(maxov, ob); pni += k * ob; }
+      if (ot > 0) { fyi -= k * ot + gw * vpy[i]; maxov = PetscMax(maxov, ot); pni += k * ot; }
     }
     fx[i] = fxi;
     fy[i] = fyi;
+    if (PN) pn[i] = pni;
   }
-  for (PetscInt i = nown; i < n; i++) fx[i] = fy[i] = 0;
+  for (PetscInt i = nown; i < n; i++) {
+    fx[i] = fy[i] = 0;
+    if (PN) pn[i] = 0;
+  }
   /* pair forces over the half list, in key order */
   for (PetscInt p = 0; p < n; p++) {
     const PetscInt  i = order[p];
     const PetscReal xi = x[i], yi = y[i], ri = r[i], vxi = vpx[i], vyi = vpy[i];
-    PetscReal       fxi = 0, fyi = 0;
+    PetscReal       fxi = 0, fyi = 0, pni = 0;
     for (PetscInt q = ns[p]; q < ns[p + 1]; q++) {
       const PetscInt  j  = nbr[q];
       const PetscReal dx = xi - x[j], dy = yi - y[j], rs = ri + r[j];
@@ -209,14 +212,34 @@ PetscErrorCode GritContactForces(GritContact *ct, const GritParams *par, GritGra
         fyi += fn * ny;
         fx[j] -= fn * nx;
         fy[j] -= fn * ny;
+        if (PN) {
+          pni += k * ov;
+          pn[j] += k * ov;
+        }
         maxov = PetscMax(maxov, ov);
       }
     }
     fx[i] += fxi;
     fy[i] += fyi;
+    if (PN) pn[i] += pni;
   }
   ct->maxov = maxov;
-  PetscCall(PetscLogFlops(30.0 * (PetscLogDouble)ct->nnbr + 20.0 * nown));
+}
+
+/* Forces on the owned grains (ghost slots get garbage). Dashpots use the
+ * predicted end-of-step velocity VP (see docs/model.md). With plate friction,
+ * fcap[i] = 2 gamma lambda S_i P_par,i, P_par,i = sum of repulsive normal
+ * forces / (2 pi a_i h) (thesis eq. 4.9). */
+PetscErrorCode GritContactForces(GritContact *ct, const GritParams *par, const GritPlate *pl, GritGrains *g)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(GritLog.force, 0, 0, 0, 0));
+  if (pl && pl->on) {
+    const PetscReal c = pl->gamma * pl->lambda / par->h; /* 2 gamma lambda pi a^2 / (2 pi a h) = gamma lambda a / h */
+    ForceKernel(ct, par, g, 1);
+    for (PetscInt i = 0; i < g->nown; i++) g->fcap[i] *= c * g->re[GR_R][i];
+  } else ForceKernel(ct, par, g, 0);
+  PetscCall(PetscLogFlops(30.0 * (PetscLogDouble)ct->nnbr + 20.0 * g->nown));
   PetscCall(PetscLogEventEnd(GritLog.force, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

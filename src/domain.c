@@ -74,7 +74,15 @@ PetscErrorCode GritDomainSetUp(GritDomain *dom, MPI_Comm comm, const GritParams 
   PetscCheck(dom->lfac > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -grid_spacing = %g is out of range: allowed > 0", (double)dom->lfac);
   Mx = PetscMax(2, (PetscInt)PetscFloorReal(0.5 + par->W / (dom->lfac * par->d)) + 1);
   My = PetscMax(2, (PetscInt)PetscFloorReal(0.5 + par->H / (dom->lfac * par->d)) + 1);
-  PetscCall(DMDACreate2d(comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_STAR, Mx, My, PETSC_DECIDE, PETSC_DECIDE, 1, 1, NULL, NULL, &dom->da));
+  {
+    /* Grains fall, so they are stratified in y: by default split the ranks along x
+     * (as many columns as fit subdomains at least 4 r_c wide), the rest along y.
+     * -da_processors_x/y override this. */
+    PetscInt px = dom->size, py = 1;
+    while (px > 1 && (par->W / px < 4 * rc || dom->size % px)) px--;
+    py = dom->size / px;
+    PetscCall(DMDACreate2d(comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_STAR, Mx, My, px, py, 1, 1, NULL, NULL, &dom->da));
+  }
   PetscCall(DMSetFromOptions(dom->da));
   PetscCall(DMSetUp(dom->da));
   PetscCall(DMDAGetInfo(dom->da, NULL, &dom->Mx, &dom->My, NULL, &dom->px, &dom->py, NULL, NULL, NULL, NULL, NULL, NULL, NULL));

@@ -36,6 +36,8 @@ PetscErrorCode GritGrainsReserve(GritGrains *g, PetscInt n)
   PetscCall(GrowReal(&g->fx, keep, cap));
   PetscCall(GrowReal(&g->fy, keep, cap));
   PetscCall(GrowReal(&g->x0, keep, cap));
+  PetscCall(GrowReal(&g->minv, keep, cap));
+  PetscCall(GrowReal(&g->fcap, keep, cap));
   PetscCall(GrowReal(&g->y0, keep, cap));
   g->cap = cap;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -76,6 +78,8 @@ PetscErrorCode GritGrainsDestroy(GritGrains *g)
   PetscCall(PetscFree(g->fx));
   PetscCall(PetscFree(g->fy));
   PetscCall(PetscFree(g->x0));
+  PetscCall(PetscFree(g->minv));
+  PetscCall(PetscFree(g->fcap));
   PetscCall(PetscFree(g->y0));
   g->nown = g->nghost = g->cap = 0;
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -34,6 +34,9 @@ typedef struct {
   /* fluid (only buoyancy in the grain engine) */
   PetscReal rho_f;
   PetscReal g;
+  /* the floor may move down at a constant speed (a piston: Janssen tests) */
+  PetscReal floor_v;      /* floor velocity (m/s), <= 0 */
+  PetscReal floor_y;      /* floor position at the current time (m) */
   /* derived */
   PetscReal a_min, a_max; /* radius range (m) */
   PetscReal k;            /* stiffness used (N/m) */
@@ -54,8 +57,9 @@ typedef struct {
   PetscInt   nown, nghost, cap;
   PetscReal *re[GR_NREAL];
   PetscInt  *in[GI_NINT];
-  /* transient, not migrated: forces, positions at last rebuild */
-  PetscReal *fx, *fy, *x0, *y0;
+  /* transient, not migrated: forces, positions at last rebuild, inverse inertial
+     mass (1/m, or 1/(m + added fluid mass)), plate-friction cap (N) */
+  PetscReal *fx, *fy, *x0, *y0, *minv, *fcap;
 } GritGrains;
 
 PetscErrorCode GritGrainsReserve(GritGrains *, PetscInt);
@@ -95,6 +99,14 @@ PetscErrorCode GritDomainView(const GritDomain *, PetscViewer);
 PetscErrorCode GritDomainDestroy(GritDomain *);
 
 /* ------------------------------------------------------------------ */
+/* Plate friction after Janssen (-plate_): cap 2 gamma lambda S_p P_par per grain */
+typedef struct {
+  PetscReal gamma;   /* Coulomb coefficient grain-glass */
+  PetscReal lambda;  /* Janssen ratio normal/in-plane stress */
+  PetscBool on;
+} GritPlate;
+
+/* ------------------------------------------------------------------ */
 /* Contacts, neighbour lists and the velocity-Verlet integrator        */
 typedef struct {
   PetscReal  dt, steps_per_tc, dt_user;
@@ -116,10 +128,31 @@ typedef struct {
 PetscErrorCode GritContactSetUp(GritContact *, const GritParams *, const GritDomain *);
 PetscErrorCode GritContactSortOwned(GritContact *, const GritDomain *, GritGrains *);
 PetscErrorCode GritContactBuildList(GritContact *, const GritParams *, const GritDomain *, GritGrains *);
-PetscErrorCode GritContactForces(GritContact *, const GritParams *, GritGrains *);
+PetscErrorCode GritContactForces(GritContact *, const GritParams *, const GritPlate *, GritGrains *);
 PetscErrorCode GritContactDestroy(GritContact *);
 PetscErrorCode GritContactElasticEnergy(const GritContact *, const GritParams *, const GritGrains *, PetscReal *);
 PetscErrorCode GritContactListBrute(const GritContact *, const GritGrains *, PetscReal margin, PetscInt *npairs, PetscInt *nmissing);
+
+/* ------------------------------------------------------------------ */
+/* Darcy fluid (-fluid_): grid fields, pressure, fluid forces on grains */
+enum { GF_RS, GF_C, GF_UX, GF_UY, GF_P, GF_PHI2, GF_DRS, GF_NF }; /* GF_DRS: d/dt of the deposited solid area (m^2/s) */
+struct _n_GritPressure;
+typedef struct {
+  PetscBool  on;             /* -fluid_model darcy */
+  PetscReal  mu;             /* viscosity (Pa s) */
+  PetscReal  K_cc;           /* Carman-Kozeny constant */
+  PetscReal  rs_min, rs_max; /* solid fraction clamps in kappa and n */
+  PetscReal  f3d;            /* 2-D -> 3-D solid fraction factor */
+  PetscReal  a_perm;         /* grain radius in Carman-Kozeny (m) */
+  PetscBool  pressure_force, added_mass, plate_drag;
+  PetscInt   solve_every;
+  DM         daf;            /* box-stencil DMDA, GF_NF dof, same ownership as the pressure DMDA */
+  Vec        G, Gloc;        /* node fields (global, ghosted local) */
+  Vec        c, rhs, p;      /* on the pressure DMDA */
+  struct _n_GritPressure *P;
+  PetscInt   nsolves, kspits;
+  PetscReal  dep_grains[3], dep_grid[3]; /* last deposition: solid area, momentum (V v) summed over grains and over nodes */
+} GritFluid;
 
 /* ------------------------------------------------------------------ */
 /* Initial state */
@@ -167,7 +200,7 @@ typedef struct {
 /* Log stages and events, registered once per process (GritLogRegister). */
 typedef struct {
   PetscLogStage settle, run, io;
-  PetscLogEvent migrate, ghost_build, ghost_refresh, force, list, integrate, write;
+  PetscLogEvent migrate, ghost_build, ghost_refresh, force, list, integrate, write, deposit, pressure, fluidforce;
 } GritLogIds;
 extern GritLogIds GritLog;
 PetscErrorCode    GritLogRegister(void);
@@ -180,6 +213,8 @@ struct _n_GritSim {
   GritGrains  gr;
   GritContact ct;
   GritInit    init;
+  GritFluid   fl;
+  GritPlate   pl;
   GritOutput  out;
   GritMonitor mon;
   PetscReal   t, t_final;
@@ -192,8 +227,9 @@ PetscErrorCode GritParamsView(const GritParams *, PetscViewer);
 
 PetscErrorCode GritSimCreate(MPI_Comm, GritSim *);
 PetscErrorCode GritSimSetFromOptions(GritSim);
-PetscErrorCode GritCheckUnusedOptions(MPI_Comm); /* with -options_left: unused options are errors */
-PetscErrorCode GritSimSetUp(GritSim);            /* domain, contact, initial state */
+PetscErrorCode GritCheckUnusedOptions(MPI_Comm, PetscBool ours_only); /* with -options_left: unused options are errors */
+PetscErrorCode GritSimSetUp(GritSim);
+PetscErrorCode GritSimCheckGrains(GritSim); /* every grain finite and inside the cell */            /* domain, contact, initial state */
 PetscErrorCode GritSimRebuild(GritSim);          /* migrate, sort, ghosts, lists */
 PetscErrorCode GritSimPrime(GritSim);            /* forces at t0 */
 PetscErrorCode GritSimStep(GritSim);
@@ -205,6 +241,16 @@ PetscErrorCode GritSimKineticEnergy(GritSim, PetscReal *);
 PetscErrorCode GritSimEnergy(GritSim, PetscReal *); /* kinetic + elastic + gravitational */
 PetscErrorCode GritSimGatherById(GritSim, PetscInt field, PetscReal *all); /* all[N] on every rank */
 PetscErrorCode GritSimMaxOverlap(GritSim, PetscReal *);
+
+PetscErrorCode GritFluidSetFromOptions(GritFluid *, const GritParams *, MPI_Comm);
+PetscErrorCode GritFluidSetUp(GritFluid *, const GritDomain *);
+PetscErrorCode GritFluidDeposit(GritFluid *, const GritDomain *, const GritParams *, const GritGrains *);
+PetscErrorCode GritFluidSolve(GritFluid *, const GritDomain *);
+PetscErrorCode GritFluidForces(GritFluid *, const GritDomain *, const GritParams *, GritGrains *);
+PetscErrorCode GritFluidView(const GritFluid *, PetscViewer);
+PetscErrorCode GritFluidWrite(GritFluid *, const GritDomain *, PetscViewer);
+PetscErrorCode GritFluidDestroy(GritFluid *);
+PetscErrorCode GritPlateSetFromOptions(GritPlate *, MPI_Comm);
 
 PetscErrorCode GritInitSetFromOptions(GritInit *, MPI_Comm);
 PetscErrorCode GritInitApply(GritSim);

@@ -102,6 +102,11 @@ static PetscErrorCode Settle(GritSim sim)
   PetscReal         ke    = 0;
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(GritLog.settle));
+  const PetscBool fluid = sim->fl.on, plate = sim->pl.on;
+  const PetscReal fv    = sim->par.floor_v;
+  sim->fl.on      = PETSC_FALSE; /* a dry packing on a fixed floor, as in the experiment */
+  sim->pl.on      = PETSC_FALSE;
+  sim->par.floor_v = 0;
   sim->ct.drag = sim->init.settle_drag >= 0 ? sim->init.settle_drag : 0.5 * PetscSqrtReal(p->g / p->d);
   PetscCall(GritSimPrime(sim));
   while (sim->t < sim->init.settle_tmax) {
@@ -116,6 +121,10 @@ static PetscErrorCode Settle(GritSim sim)
   PetscCall(PetscInfo(NULL, "Settled after %g s (%" PetscInt_FMT " steps), KE %g J\n", (double)sim->t, sim->step, (double)ke));
   PetscCall(PetscPrintf(sim->comm, "grit: settled %" PetscInt_FMT " grains in %g s of simulated time (%" PetscInt_FMT " steps), kinetic energy %g J (threshold %g J)\n", p->N, (double)sim->t, sim->step, (double)ke, (double)ke0));
   sim->ct.drag = 0;
+  sim->fl.on      = fluid;
+  sim->pl.on      = plate;
+  sim->par.floor_v = fv;
+  sim->par.floor_y = 0;
   PetscCall(PetscLogStagePop());
   PetscFunctionReturn(PETSC_SUCCESS);
 }

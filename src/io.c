@@ -173,6 +173,7 @@ PetscErrorCode GritOutputWriteSnapshot(GritSim sim, const char *path, const char
   PetscCall(WriteInt(sim, v, "layer", g->in[GI_LAYER]));
   PetscCall(WriteInt(sim, v, "tracer", g->in[GI_TRACER]));
   PetscCall(PetscViewerHDF5PopGroup(v));
+  if (!cache_key) PetscCall(GritFluidWrite(&sim->fl, &sim->dom, v));
   PetscCall(PetscViewerDestroy(&v));
   if (!sim->dom.rank) PetscCheck(!rename(tmp, path), PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Could not rename %s to %s", tmp, path);
   PetscCallMPI(MPI_Barrier(sim->comm));
@@ -180,12 +181,39 @@ PetscErrorCode GritOutputWriteSnapshot(GritSim sim, const char *path, const char
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* XDMF 3 index of all snapshots: a temporal collection; each time holds the
+ * grains (Polyvertex) and, with a fluid, the node fields (2DCoRectMesh) as a
+ * spatial collection. */
+static void XdmfGrains(FILE *f, const char *h5, long long N)
+{
+  const char *ints[3] = {"id", "layer", "tracer"};
+  fprintf(f, "    <Grid Name=\"grains\" GridType=\"Uniform\">\n");
+  fprintf(f, "     <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%lld\" NodesPerElement=\"1\"/>\n", N);
+  fprintf(f, "     <Geometry GeometryType=\"XY\">\n      <DataItem Dimensions=\"%lld 2\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/grains/position</DataItem>\n     </Geometry>\n", N, h5);
+  fprintf(f, "     <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n      <DataItem Dimensions=\"%lld 2\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/grains/velocity</DataItem>\n     </Attribute>\n", N, h5);
+  fprintf(f, "     <Attribute Name=\"radius\" AttributeType=\"Scalar\" Center=\"Node\">\n      <DataItem Dimensions=\"%lld\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/grains/radius</DataItem>\n     </Attribute>\n", N, h5);
+  for (int k = 0; k < 3; k++)
+    fprintf(f, "     <Attribute Name=\"%s\" AttributeType=\"Scalar\" Center=\"Node\">\n      <DataItem Dimensions=\"%lld 1\" NumberType=\"Int\" Precision=\"%d\" Format=\"HDF\">%s:/grains/%s</DataItem>\n     </Attribute>\n", ints[k], N, (int)sizeof(PetscInt), h5, ints[k]);
+  fprintf(f, "    </Grid>\n");
+}
+
+static void XdmfFields(FILE *f, const char *h5, long long mx, long long my, double hx, double hy)
+{
+  const char *fs[4] = {"solid_fraction", "solid_fraction_2d", "pressure", "permeability_over_mu"};
+  fprintf(f, "    <Grid Name=\"fields\" GridType=\"Uniform\">\n");
+  fprintf(f, "     <Topology TopologyType=\"2DCoRectMesh\" Dimensions=\"%lld %lld\"/>\n", my, mx);
+  fprintf(f, "     <Geometry GeometryType=\"ORIGIN_DXDY\">\n      <DataItem Dimensions=\"2\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">0 0</DataItem>\n      <DataItem Dimensions=\"2\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">%.17g %.17g</DataItem>\n     </Geometry>\n", hy, hx);
+  for (int k = 0; k < 4; k++)
+    fprintf(f, "     <Attribute Name=\"%s\" AttributeType=\"Scalar\" Center=\"Node\">\n      <DataItem Dimensions=\"%lld %lld\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/fields/%s</DataItem>\n     </Attribute>\n", fs[k], my, mx, h5, fs[k]);
+  fprintf(f, "     <Attribute Name=\"grain_velocity\" AttributeType=\"Vector\" Center=\"Node\">\n      <DataItem Dimensions=\"%lld %lld 2\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/fields/grain_velocity</DataItem>\n     </Attribute>\n", my, mx, h5);
+  fprintf(f, "    </Grid>\n");
+}
+
 static PetscErrorCode WriteXdmf(GritSim sim)
 {
   GritOutput *out = &sim->out;
   char        path[PETSC_MAX_PATH_LEN], tmp[PETSC_MAX_PATH_LEN];
   FILE       *f;
-  const long long N = (long long)sim->par.N;
   PetscFunctionBeginUser;
   if (sim->dom.rank) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/snapshots.xmf", out->dir));
@@ -193,20 +221,13 @@ static PetscErrorCode WriteXdmf(GritSim sim)
   f = fopen(tmp, "w");
   PetscCheck(f, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "Cannot write %s", tmp);
   fprintf(f, "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"3.0\">\n <Domain>\n");
-  fprintf(f, "  <Grid Name=\"grains\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
+  fprintf(f, "  <Grid Name=\"grit\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
   for (PetscInt s = 0; s < out->count; s++) {
     char h5[64];
     snprintf(h5, sizeof(h5), "snap_%05d.h5", (int)s);
-    fprintf(f, "   <Grid Name=\"grains_%05d\" GridType=\"Uniform\">\n    <Time Value=\"%.9g\"/>\n", (int)s, (double)out->times[s]);
-    fprintf(f, "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%lld\" NodesPerElement=\"1\"/>\n", N);
-    fprintf(f, "    <Geometry GeometryType=\"XY\">\n     <DataItem Dimensions=\"%lld 2\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/grains/position</DataItem>\n    </Geometry>\n", N, h5);
-    fprintf(f, "    <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%lld 2\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/grains/velocity</DataItem>\n    </Attribute>\n", N, h5);
-    fprintf(f, "    <Attribute Name=\"radius\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%lld\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/grains/radius</DataItem>\n    </Attribute>\n", N, h5);
-    {
-      const char *ints[3] = {"id", "layer", "tracer"};
-      for (int k = 0; k < 3; k++)
-        fprintf(f, "    <Attribute Name=\"%s\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%lld\" NumberType=\"Int\" Precision=\"%d\" Format=\"HDF\">%s:/grains/%s</DataItem>\n    </Attribute>\n", ints[k], N, (int)sizeof(PetscInt), h5, ints[k]);
-    }
+    fprintf(f, "   <Grid Name=\"snap_%05d\" GridType=\"Collection\" CollectionType=\"Spatial\">\n    <Time Value=\"%.9g\"/>\n", (int)s, (double)out->times[s]);
+    XdmfGrains(f, h5, (long long)sim->par.N);
+    if (sim->fl.on) XdmfFields(f, h5, (long long)sim->dom.Mx, (long long)sim->dom.My, (double)sim->dom.hx, (double)sim->dom.hy);
     fprintf(f, "   </Grid>\n");
   }
   fprintf(f, "  </Grid>\n </Domain>\n</Xdmf>\n");

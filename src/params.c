@@ -12,10 +12,14 @@ PetscErrorCode GritParamsSetFromOptions(GritParams *p, MPI_Comm comm)
   PetscCall(PetscOptionsReal("-width", "Cell width W (m)", "", p->W, &p->W, NULL));
   PetscCall(PetscOptionsReal("-height", "Cell height H (m)", "", p->H, &p->H, NULL));
   PetscCall(PetscOptionsReal("-gap", "Plate gap h (m)", "", p->h, &p->h, NULL));
+  p->floor_v = 0;
+  p->floor_y = 0;
+  PetscCall(PetscOptionsReal("-floor_velocity", "Velocity of the floor, a piston moving down (m/s; <= 0)", "", p->floor_v, &p->floor_v, NULL));
   PetscOptionsEnd();
   CHECK_RANGE(p->W > 0, "-cell_width", p->W, "> 0 m");
   CHECK_RANGE(p->H > 0, "-cell_height", p->H, "> 0 m");
   CHECK_RANGE(p->h > 0, "-cell_gap", p->h, "> 0 m");
+  CHECK_RANGE(p->floor_v <= 0, "-cell_floor_velocity", p->floor_v, "<= 0 m/s");
 
   p->N = 5000; p->d = 140e-6; p->spread = 0.1; p->rho_m = 2500.0; p->e = 0.55;
   p->k_user = 0; p->ov_target = 0.01; p->v_impact = 0; p->H_pack = -1; p->g = 9.81;
@@ -60,8 +64,10 @@ PetscErrorCode GritParamsSetFromOptions(GritParams *p, MPI_Comm comm)
       Hp = p->N * PETSC_PI * 0.25 * p->d * p->d / (0.82 * p->W);
       Hp = PetscMin(Hp, p->H);
     }
-    /* static load: weight (with buoyancy) of a one-diameter-wide column of height Hp */
-    const PetscReal Fst = (p->rho_m - p->rho_f) * p->g * p->h * p->d * 0.82 * Hp;
+    /* static load: weight (with buoyancy) of a one-diameter-wide column of height Hp,
+       times 4 for force chains (the largest contact forces of a packing are several
+       times the mean; 4 brings the measured maximum overlap to the target) */
+    const PetscReal Fst = 4 * (p->rho_m - p->rho_f) * p->g * p->h * p->d * 0.82 * Hp;
     const PetscReal kst = Fst / dmax;
     /* dynamic load: a grain pair (m_eff = m/2) meeting at v_impact: delta = v sqrt(m_eff/k) */
     const PetscReal kdyn = 0.5 * mmean * p->v_impact * p->v_impact / (dmax * dmax);

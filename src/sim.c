@@ -27,6 +27,9 @@ PetscErrorCode GritLogRegister(void)
   PetscCall(PetscLogEventRegister("GritNeighList", DM_CLASSID, &GritLog.list));
   PetscCall(PetscLogEventRegister("GritIntegrate", DM_CLASSID, &GritLog.integrate));
   PetscCall(PetscLogEventRegister("GritWrite", DM_CLASSID, &GritLog.write));
+  PetscCall(PetscLogEventRegister("GritDeposit", DM_CLASSID, &GritLog.deposit));
+  PetscCall(PetscLogEventRegister("GritPressure", DM_CLASSID, &GritLog.pressure));
+  PetscCall(PetscLogEventRegister("GritFluidForce", DM_CLASSID, &GritLog.fluidforce));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -63,6 +66,8 @@ PetscErrorCode GritSimSetFromOptions(GritSim sim)
   ct->dt   = ct->dt_user > 0 ? ct->dt_user : sim->par.tc / ct->steps_per_tc;
   ct->skin = skin * sim->par.d;
   ct->rc   = 2 * sim->par.a_max + ct->skin;
+  PetscCall(GritFluidSetFromOptions(&sim->fl, &sim->par, sim->comm));
+  PetscCall(GritPlateSetFromOptions(&sim->pl, sim->comm));
   PetscCall(GritInitSetFromOptions(&sim->init, sim->comm));
   PetscCall(GritOutputSetFromOptions(&sim->out, sim->comm));
   PetscCall(GritMonitorSetFromOptions(&sim->mon, sim->comm));
@@ -95,8 +100,11 @@ PetscErrorCode GritSimAddGrain(GritSim sim, PetscInt id, PetscReal x, PetscReal 
 }
 
 /* With -options_left, an option nobody used after set-up is a typo: fail before computing. */
-PetscErrorCode GritCheckUnusedOptions(MPI_Comm comm)
+PetscErrorCode GritCheckUnusedOptions(MPI_Comm comm, PetscBool ours_only)
 {
+  /* grit's own prefixes: checked before any work; solver options (-pressure_ksp_*,
+     monitors) are read lazily by PETSc and checked after the first step */
+  const char *ours[] = {"cell_", "grain_", "fluid_", "dem_", "init_", "out_", "grit_", "plate_", "grid_", NULL};
   PetscBool strict = PETSC_FALSE;
   PetscInt  n;
   char    **names, **values;
@@ -113,6 +121,15 @@ PetscErrorCode GritCheckUnusedOptions(MPI_Comm comm)
       PetscCall(PetscStrcmp(names[i], *o, &eq));
       later = (PetscBool)(later || eq);
     }
+    if (ours_only) {
+      PetscBool mine = PETSC_FALSE;
+      for (const char **o = ours; *o; o++) {
+        PetscBool pre;
+        PetscCall(PetscStrbeginswith(names[i], *o, &pre));
+        mine = (PetscBool)(mine || pre);
+      }
+      later = (PetscBool)(later || !mine);
+    }
     if (!later) {
       char msg[512];
       PetscCall(PetscSNPrintf(msg, sizeof(msg), "Unknown or unused option -%s%s%s (check its spelling; -help lists every option)", names[i], values[i] ? " " : "", values[i] ? values[i] : ""));
@@ -124,15 +141,44 @@ PetscErrorCode GritCheckUnusedOptions(MPI_Comm comm)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Every grain finite, inside the cell (its centre within the walls) and of positive
+ * size; collective: the first bad grain (by id) is named on every rank. */
+PetscErrorCode GritSimCheckGrains(GritSim sim)
+{
+  const GritGrains *g = &sim->gr;
+  PetscInt          bad = PETSC_MAX_INT, n = g->nown;
+  PetscReal         info[5] = {0, 0, 0, 0, 0};
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    const PetscReal x = g->re[GR_X][i], y = g->re[GR_Y][i], vx = g->re[GR_VX][i], vy = g->re[GR_VY][i], r = g->re[GR_R][i];
+    if (PetscIsInfOrNanReal(x + y + vx + vy + r) || !(x > 0 && x < sim->par.W && y > 0 && y < sim->par.H && r > 0)) bad = PetscMin(bad, g->in[GI_ID][i]);
+  }
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &bad, 1, MPIU_INT, MPI_MIN, sim->comm));
+  if (bad < PETSC_MAX_INT) {
+    for (PetscInt i = 0; i < g->nown; i++)
+      if (g->in[GI_ID][i] == bad) {
+        info[0] = g->re[GR_X][i]; info[1] = g->re[GR_Y][i]; info[2] = g->re[GR_VX][i]; info[3] = g->re[GR_VY][i]; info[4] = g->re[GR_R][i];
+      }
+    PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, info, 5, MPIU_REAL, MPIU_SUM, sim->comm));
+    SETERRQ(sim->comm, PETSC_ERR_ARG_OUTOFRANGE, "Grain %" PetscInt_FMT " is invalid: position (%g, %g) m (cell [0, %g] x [0, %g]), velocity (%g, %g) m/s, radius %g m", bad, (double)info[0], (double)info[1], (double)sim->par.W, (double)sim->par.H, (double)info[2], (double)info[3], (double)info[4]);
+  }
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &n, 1, MPIU_INT, MPI_SUM, sim->comm));
+  PetscCheck(n == sim->par.N, sim->comm, PETSC_ERR_ARG_INCOMP, "The initial state holds %" PetscInt_FMT " grains, -grain_count is %" PetscInt_FMT, n, sim->par.N);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritSimSetUp(GritSim sim)
 {
   PetscFunctionBeginUser;
   PetscCall(GritDomainSetUp(&sim->dom, sim->comm, &sim->par, sim->ct.rc));
   PetscCall(GritContactSetUp(&sim->ct, &sim->par, &sim->dom));
-  PetscCall(GritCheckUnusedOptions(sim->comm)); /* every module has read its options now */
-  PetscCall(GritOutputPrepare(sim));
+  PetscCall(GritFluidSetUp(&sim->fl, &sim->dom));
+  PetscCall(GritCheckUnusedOptions(sim->comm, PETSC_TRUE)); /* every module has read its options now */
   PetscCall(GritInitApply(sim));
+  PetscCall(GritSimCheckGrains(sim));
   PetscCall(GritSimPrime(sim));
+  PetscCall(GritCheckUnusedOptions(sim->comm, PETSC_FALSE)); /* and the solvers theirs */
+  PetscCall(GritOutputPrepare(sim));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -147,6 +193,23 @@ PetscErrorCode GritSimRebuild(GritSim sim)
   PetscCall(GritContactBuildList(&sim->ct, &sim->par, &sim->dom, g));
   PetscCall(PetscArraycpy(g->x0, g->re[GR_X], g->nown));
   PetscCall(PetscArraycpy(g->y0, g->re[GR_Y], g->nown));
+  for (PetscInt i = 0; i < g->nown; i++) g->minv[i] = 1 / g->re[GR_M][i]; /* added mass overwrites it every step */
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* All forces at the current positions and predicted velocities. */
+static PetscErrorCode ApplyDrag(GritSim);
+static PetscErrorCode Forces(GritSim sim)
+{
+  GritGrains *g = &sim->gr;
+  PetscFunctionBeginUser;
+  if (sim->fl.on && sim->step % sim->fl.solve_every == 0) {
+    PetscCall(GritFluidDeposit(&sim->fl, &sim->dom, &sim->par, g));
+    PetscCall(GritFluidSolve(&sim->fl, &sim->dom));
+  }
+  PetscCall(GritContactForces(&sim->ct, &sim->par, &sim->pl, g));
+  if (sim->fl.on) PetscCall(GritFluidForces(&sim->fl, &sim->dom, &sim->par, g));
+  if (sim->ct.drag > 0) PetscCall(ApplyDrag(sim));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -163,21 +226,61 @@ static PetscErrorCode ApplyDrag(GritSim sim)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode FinalKick(GritSim sim)
+/* Plate friction in each half kick, as a limiter in velocity space: the speed
+ * falls by at most dt/2 * F_cap/m and never reverses, so a grain whose
+ * driving force is below the cap stays at rest (static) and a sliding grain is
+ * decelerated by the full Coulomb force (kinetic). */
+static inline __attribute__((always_inline)) void Limit(PetscReal *vx, PetscReal *vy, PetscReal dv)
 {
-  GritGrains     *g = &sim->gr;
-  const PetscReal hdt = 0.5 * sim->ct.dt;
-  const PetscReal *m = g->re[GR_M], *fx = g->fx, *fy = g->fy;
+  const PetscReal s = PetscSqrtReal(*vx * *vx + *vy * *vy);
+  const PetscReal f = s > dv ? 1 - dv / s : 0;
+  *vx *= f;
+  *vy *= f;
+}
+
+static inline __attribute__((always_inline)) void FinalKickKernel(GritGrains *g, PetscReal hdt, const int FR)
+{
+  const PetscReal *minv = g->minv, *fx = g->fx, *fy = g->fy, *fc = g->fcap;
   PetscReal       *vx = g->re[GR_VX], *vy = g->re[GR_VY], *ax = g->re[GR_AX], *ay = g->re[GR_AY];
-  PetscFunctionBeginUser;
   for (PetscInt i = 0; i < g->nown; i++) {
-    const PetscReal im = 1 / m[i];
-    ax[i] = fx[i] * im;
-    ay[i] = fy[i] * im;
+    ax[i] = fx[i] * minv[i];
+    ay[i] = fy[i] * minv[i];
     vx[i] += hdt * ax[i];
     vy[i] += hdt * ay[i];
+    if (FR) Limit(&vx[i], &vy[i], hdt * fc[i] * minv[i]);
   }
+}
+
+static PetscErrorCode FinalKick(GritSim sim)
+{
+  PetscFunctionBeginUser;
+  if (sim->pl.on) FinalKickKernel(&sim->gr, 0.5 * sim->ct.dt, 1);
+  else FinalKickKernel(&sim->gr, 0.5 * sim->ct.dt, 0);
   PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* First half kick, drift, predicted velocity; returns the largest squared displacement since the last rebuild. */
+static inline __attribute__((always_inline)) PetscReal KickDriftKernel(GritGrains *g, PetscReal dt, const int FR)
+{
+  const PetscReal  hdt = 0.5 * dt;
+  PetscReal       *x = g->re[GR_X], *y = g->re[GR_Y], *vx = g->re[GR_VX], *vy = g->re[GR_VY], *vpx = g->re[GR_VPX], *vpy = g->re[GR_VPY];
+  const PetscReal *ax = g->re[GR_AX], *ay = g->re[GR_AY], *x0 = g->x0, *y0 = g->y0, *fc = g->fcap, *minv = g->minv;
+  PetscReal        maxd2 = 0;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    vx[i] += hdt * ax[i];
+    vy[i] += hdt * ay[i];
+    if (FR) Limit(&vx[i], &vy[i], hdt * fc[i] * minv[i]);
+    x[i] += dt * vx[i];
+    y[i] += dt * vy[i];
+    vpx[i] = vx[i] + hdt * ax[i];
+    vpy[i] = vy[i] + hdt * ay[i];
+    if (FR) Limit(&vpx[i], &vpy[i], hdt * fc[i] * minv[i]);
+    {
+      const PetscReal dx = x[i] - x0[i], dy = y[i] - y0[i], d2 = dx * dx + dy * dy;
+      maxd2 = d2 > maxd2 ? d2 : maxd2;
+    }
+  }
+  return maxd2;
 }
 
 /* Forces and accelerations at the current state (before the first step). */
@@ -190,11 +293,10 @@ PetscErrorCode GritSimPrime(GritSim sim)
     g->re[GR_VPY][i] = g->re[GR_VY][i];
   }
   PetscCall(GritSimRebuild(sim));
-  PetscCall(GritContactForces(&sim->ct, &sim->par, g));
-  if (sim->ct.drag > 0) PetscCall(ApplyDrag(sim));
+  PetscCall(Forces(sim));
   for (PetscInt i = 0; i < g->nown; i++) {
-    g->re[GR_AX][i] = g->fx[i] / g->re[GR_M][i];
-    g->re[GR_AY][i] = g->fy[i] / g->re[GR_M][i];
+    g->re[GR_AX][i] = g->fx[i] * g->minv[i];
+    g->re[GR_AY][i] = g->fy[i] * g->minv[i];
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -203,33 +305,18 @@ PetscErrorCode GritSimStep(GritSim sim)
 {
   GritGrains     *g = &sim->gr;
   GritContact    *ct = &sim->ct;
-  const PetscReal dt = ct->dt, hdt = 0.5 * dt;
-  PetscReal       maxd2 = 0;
+  const PetscReal dt = ct->dt;
+  PetscReal       maxd2;
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(GritLog.integrate, 0, 0, 0, 0));
-  {
-    PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *vx = g->re[GR_VX], *vy = g->re[GR_VY], *vpx = g->re[GR_VPX], *vpy = g->re[GR_VPY];
-    const PetscReal *ax = g->re[GR_AX], *ay = g->re[GR_AY], *x0 = g->x0, *y0 = g->y0;
-    for (PetscInt i = 0; i < g->nown; i++) {
-      vx[i] += hdt * ax[i];
-      vy[i] += hdt * ay[i];
-      x[i] += dt * vx[i];
-      y[i] += dt * vy[i];
-      vpx[i] = vx[i] + hdt * ax[i];
-      vpy[i] = vy[i] + hdt * ay[i];
-      {
-        const PetscReal dx = x[i] - x0[i], dy = y[i] - y0[i], d2 = dx * dx + dy * dy;
-        maxd2 = d2 > maxd2 ? d2 : maxd2;
-      }
-    }
-  }
+  maxd2 = sim->pl.on ? KickDriftKernel(g, dt, 1) : KickDriftKernel(g, dt, 0);
   PetscCall(PetscLogEventEnd(GritLog.integrate, 0, 0, 0, 0));
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &maxd2, 1, MPIU_REAL, MPIU_MAX, sim->comm));
   PetscCheck(!PetscIsInfOrNanReal(maxd2), sim->comm, PETSC_ERR_FP, "NaN or Inf grain position at step %" PetscInt_FMT ", t = %g s", sim->step, (double)sim->t);
   if (maxd2 > 0.25 * ct->skin * ct->skin) PetscCall(GritSimRebuild(sim));
   else PetscCall(GritDomainGhostsRefresh(&sim->dom, g));
-  PetscCall(GritContactForces(ct, &sim->par, g));
-  if (ct->drag > 0) PetscCall(ApplyDrag(sim));
+  sim->par.floor_y = sim->par.floor_v * (sim->t + dt); /* forces at t + dt */
+  PetscCall(Forces(sim));
   PetscCall(PetscLogEventBegin(GritLog.integrate, 0, 0, 0, 0));
   PetscCall(FinalKick(sim));
   PetscCall(PetscLogEventEnd(GritLog.integrate, 0, 0, 0, 0));
@@ -323,6 +410,8 @@ PetscErrorCode GritSimView(GritSim sim, PetscViewer v)
   PetscFunctionBeginUser;
   PetscCall(PetscViewerASCIIPrintf(v, "grit %s on %d ranks\n", GRIT_VERSION_STRING, (int)sim->dom.size));
   PetscCall(GritParamsView(&sim->par, v));
+  PetscCall(GritFluidView(&sim->fl, v));
+  if (sim->pl.on) PetscCall(PetscViewerASCIIPrintf(v, "Plate friction: gamma %g, Janssen lambda %g\n", (double)sim->pl.gamma, (double)sim->pl.lambda));
   PetscCall(PetscViewerASCIIPrintf(v, "Time step %g s (t_c/%g), skin %g m, %" PetscInt_FMT " x %" PetscInt_FMT " cells of %g x %g m\n", (double)sim->ct.dt, (double)(sim->par.tc / sim->ct.dt), (double)sim->ct.skin, sim->ct.ncx, sim->ct.ncy, (double)sim->ct.cw, (double)sim->ct.ch));
   PetscCall(GritDomainView(&sim->dom, v));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -333,6 +422,7 @@ PetscErrorCode GritSimDestroy(GritSim *sim)
   PetscFunctionBeginUser;
   if (!*sim) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(GritContactDestroy(&(*sim)->ct));
+  PetscCall(GritFluidDestroy(&(*sim)->fl));
   PetscCall(GritDomainDestroy(&(*sim)->dom));
   PetscCall(GritGrainsDestroy(&(*sim)->gr));
   PetscCall(GritOutputDestroy(&(*sim)->out));

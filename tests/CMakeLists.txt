@@ -14,6 +14,13 @@ add_test(NAME neighbors_2ranks_2x1 COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS}
 add_test(NAME neighbors_2ranks_1x2 COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -n 2 $<TARGET_FILE:test_neighbors> -da_processors_x 1 -da_processors_y 2)
 add_test(NAME neighbors_3ranks_3x1 COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -n 3 $<TARGET_FILE:test_neighbors> -da_processors_x 3 -da_processors_y 1)
 
+grit_test(test_fluid)
+add_test(NAME fluid_1rank COMMAND test_fluid)
+add_test(NAME fluid_2ranks COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -n 2 $<TARGET_FILE:test_fluid>)
+
+grit_test(test_janssen)
+add_test(NAME janssen COMMAND test_janssen)
+
 foreach(case parallel migration roundtrip packing badoptions)
   add_test(NAME ${case} COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/grit_cases.py ${case}
            --grit $<TARGET_FILE:grit> --mpiexec ${MPIEXEC_EXECUTABLE} --workdir ${CMAKE_CURRENT_BINARY_DIR}/work)
@@ -22,6 +29,13 @@ endforeach()
 # Python analysis package
 add_test(NAME python_analysis COMMAND ${Python3_EXECUTABLE} -m pytest -q ${PROJECT_SOURCE_DIR}/python/tests
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/python)
+
+# ---- pressure solver (GritPressure, src/pressure.c; docs/pressure.md) ----
+grit_test(test_poisson)
+add_test(NAME poisson_1rank COMMAND test_poisson)
+add_test(NAME poisson_2ranks_2x1 COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -n 2 $<TARGET_FILE:test_poisson> -poisson_px 2 -poisson_py 1)
+add_test(NAME poisson_2ranks_1x2 COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -n 2 $<TARGET_FILE:test_poisson> -poisson_px 1 -poisson_py 2)
+# ---- end pressure solver ----
 
 get_property(grit_tests DIRECTORY PROPERTY TESTS)
 set_tests_properties(${grit_tests} PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1" TIMEOUT 600)

@@ -1,0 +1,345 @@
+/* Darcy coupling (-fluid_, -plate_): grid fields from grains with the bilinear
+ * "halo" weights (thesis eq. 4.11), Carman-Kozeny permeability, the
+ * incompressible pressure, and the fluid forces back on the grains with the
+ * same weights.
+ *
+ * Node fields (GF_*), node-centred, control area A = hx hy (1/2 on an edge,
+ * 1/4 in a corner):
+ *   phi2 = sum s S_p / A                   2-D solid fraction
+ *   rs   = f3d phi2                        3-D solid fraction (f3d = 2/3)
+ *   u    = sum s V_p v_p / sum s V_p       grain velocity (0 where no grain)
+ *   c    = kappa/mu, kappa = a^2 (1-rs_c)^3 / (9 K rs_c^2), rs_c = clamp(rs, rs_min, rs_max)
+ * Pressure (p above hydrostatic): div(c grad p) = div u, no flux on the edges.
+ * Force on grain p: -V_p grad p / rs_c  (+ fluid-plate drag, added mass). */
+#include "grit.h"
+#include "pressure.h"
+#include <petscviewerhdf5.h>
+
+PetscErrorCode GritPlateSetFromOptions(GritPlate *pl, MPI_Comm comm)
+{
+  PetscFunctionBeginUser;
+  pl->gamma  = 0;
+  pl->lambda = 0.5;
+  PetscOptionsBegin(comm, "plate_", "Grain-plate friction (Janssen)", "grit");
+  PetscCall(PetscOptionsReal("-friction", "Coulomb friction coefficient grain-glass gamma (-); 0: off", "", pl->gamma, &pl->gamma, NULL));
+  PetscCall(PetscOptionsReal("-janssen", "Janssen ratio lambda of plate-normal to in-plane granular stress (-)", "", pl->lambda, &pl->lambda, NULL));
+  PetscOptionsEnd();
+  PetscCheck(pl->gamma >= 0 && pl->gamma <= 2, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -plate_friction = %g is out of range: allowed [0, 2]", (double)pl->gamma);
+  PetscCheck(pl->lambda > 0 && pl->lambda <= 2, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -plate_janssen = %g is out of range: allowed (0, 2]", (double)pl->lambda);
+  pl->on = (PetscBool)(pl->gamma > 0);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidSetFromOptions(GritFluid *fl, const GritParams *par, MPI_Comm comm)
+{
+  const char *models[] = {"none", "darcy", "GritFluidModel", "GRIT_FLUID_", NULL};
+  PetscInt    model    = 0;
+  PetscFunctionBeginUser;
+  fl->mu             = 1.82e-5;
+  fl->K_cc           = 5;
+  fl->rs_min         = 0.15;
+  fl->rs_max         = 0.9;
+  fl->f3d            = 2.0 / 3.0;
+  fl->a_perm         = 0.5 * par->d;
+  fl->pressure_force = PETSC_TRUE;
+  fl->added_mass     = PETSC_FALSE;
+  fl->plate_drag     = PETSC_FALSE;
+  fl->solve_every    = 1;
+  PetscOptionsBegin(comm, "fluid_", "Interstitial fluid", "grit");
+  PetscCall(PetscOptionsEList("-model", "Fluid model: none (dry, buoyancy only) or darcy (incompressible Darcy pressure)", "", models, 2, models[0], &model, NULL));
+  PetscCall(PetscOptionsReal("-viscosity", "Dynamic viscosity mu (Pa s)", "", fl->mu, &fl->mu, NULL));
+  PetscCall(PetscOptionsReal("-carman_kozeny", "Carman-Kozeny constant K (-)", "", fl->K_cc, &fl->K_cc, NULL));
+  PetscCall(PetscOptionsReal("-solid_fraction_min", "Lower cut-off of the 3-D solid fraction in kappa and in the drag per grain (-)", "", fl->rs_min, &fl->rs_min, NULL));
+  PetscCall(PetscOptionsReal("-solid_fraction_max", "Upper cut-off of the 3-D solid fraction in kappa (-)", "", fl->rs_max, &fl->rs_max, NULL));
+  PetscCall(PetscOptionsReal("-factor_3d", "2-D to 3-D solid fraction factor (-)", "", fl->f3d, &fl->f3d, NULL));
+  PetscCall(PetscOptionsReal("-permeability_radius", "Grain radius a in Carman-Kozeny (m)", "", fl->a_perm, &fl->a_perm, NULL));
+  PetscCall(PetscOptionsBool("-pressure_force", "Pressure force -V grad p / rho_s on grains (-)", "", fl->pressure_force, &fl->pressure_force, NULL));
+  PetscCall(PetscOptionsBool("-added_mass", "Fluid-coated grain mass m + rho_f phi V / rho_s (-)", "", fl->added_mass, &fl->added_mass, NULL));
+  PetscCall(PetscOptionsBool("-plate_drag", "Fluid-plate friction 12 mu v_f / h per unit plate area (-)", "", fl->plate_drag, &fl->plate_drag, NULL));
+  PetscCall(PetscOptionsInt("-solve_every", "Grain steps between pressure solves (-)", "", fl->solve_every, &fl->solve_every, NULL));
+  PetscOptionsEnd();
+  fl->on = (PetscBool)(model == 1);
+  PetscCheck(fl->mu > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_viscosity = %g is out of range: allowed > 0 Pa s", (double)fl->mu);
+  PetscCheck(fl->K_cc > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_carman_kozeny = %g is out of range: allowed > 0", (double)fl->K_cc);
+  PetscCheck(fl->rs_min > 0 && fl->rs_min < fl->rs_max && fl->rs_max < 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "Options -fluid_solid_fraction_min/max = %g/%g are out of range: allowed 0 < min < max < 1", (double)fl->rs_min, (double)fl->rs_max);
+  PetscCheck(fl->f3d > 0 && fl->f3d <= 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_factor_3d = %g is out of range: allowed (0, 1]", (double)fl->f3d);
+  PetscCheck(fl->a_perm > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_permeability_radius = %g is out of range: allowed > 0 m", (double)fl->a_perm);
+  PetscCheck(fl->solve_every >= 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_solve_every = %" PetscInt_FMT " is out of range: allowed >= 1", fl->solve_every);
+  PetscCheck(!fl->added_mass || par->rho_f > 0, comm, PETSC_ERR_ARG_INCOMP, "-fluid_added_mass needs -fluid_density > 0");
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidSetUp(GritFluid *fl, const GritDomain *dom)
+{
+  const PetscInt *lx, *ly;
+  PetscFunctionBeginUser;
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(DMDAGetOwnershipRanges(dom->da, &lx, &ly, NULL));
+  PetscCall(DMDACreate2d(dom->comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_BOX, dom->Mx, dom->My, dom->px, dom->py, GF_NF, 1, lx, ly, &fl->daf));
+  PetscCall(DMSetUp(fl->daf));
+  PetscCall(DMCreateGlobalVector(fl->daf, &fl->G));
+  PetscCall(DMCreateLocalVector(fl->daf, &fl->Gloc));
+  PetscCall(DMCreateGlobalVector(dom->da, &fl->c));
+  PetscCall(VecDuplicate(fl->c, &fl->rhs));
+  PetscCall(VecDuplicate(fl->c, &fl->p));
+  PetscCall(VecSet(fl->p, 0));
+  PetscCall(PetscObjectSetName((PetscObject)fl->p, "pressure"));
+  PetscCall(GritPressureCreate(dom->da, dom->hx, dom->hy, &fl->P));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Bilinear cell and weights of a point, clamped to the grid. */
+static inline void Cell(PetscReal x, PetscReal y, PetscReal hx, PetscReal hy, PetscInt Mx, PetscInt My, PetscInt *i, PetscInt *j, PetscReal *tx, PetscReal *ty)
+{
+  PetscReal fx = x / hx, fy = y / hy;
+  PetscInt  a = (PetscInt)PetscFloorReal(fx), b = (PetscInt)PetscFloorReal(fy);
+  a   = a < 0 ? 0 : (a > Mx - 2 ? Mx - 2 : a);
+  b   = b < 0 ? 0 : (b > My - 2 ? My - 2 : b);
+  fx -= a;
+  fy -= b;
+  *tx = fx < 0 ? 0 : (fx > 1 ? 1 : fx);
+  *ty = fy < 0 ? 0 : (fy > 1 ? 1 : fy);
+  *i  = a;
+  *j  = b;
+}
+
+/* Grid fields from the owned grains (positions x, velocities vp). */
+PetscErrorCode GritFluidDeposit(GritFluid *fl, const GritDomain *dom, const GritParams *par, const GritGrains *g)
+{
+  PetscScalar   ***a;
+  PetscInt         gxs, gys, gxm, gym, xs, ys, xm, ym;
+  const PetscReal  hx = dom->hx, hy = dom->hy, h = par->h;
+  const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *vx = g->re[GR_VPX], *vy = g->re[GR_VPY], *r = g->re[GR_R];
+  PetscReal        tot[3] = {0, 0, 0};
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(GritLog.deposit, 0, 0, 0, 0));
+  PetscCall(VecSet(fl->Gloc, 0));
+  PetscCall(DMDAGetGhostCorners(fl->daf, &gxs, &gys, NULL, &gxm, &gym, NULL));
+  PetscCall(DMDAVecGetArrayDOF(fl->daf, fl->Gloc, &a));
+  for (PetscInt p = 0; p < g->nown; p++) {
+    PetscInt        i, j;
+    PetscReal       tx, ty;
+    const PetscReal S = PETSC_PI * r[p] * r[p], V = S * h;
+    Cell(x[p], y[p], hx, hy, dom->Mx, dom->My, &i, &j, &tx, &ty);
+    PetscCheck(i >= gxs && i + 1 < gxs + gxm && j >= gys && j + 1 < gys + gym, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Grain %" PetscInt_FMT " at (%g, %g) m is outside the ghosted grid of its rank", g->in[GI_ID][p], (double)x[p], (double)y[p]);
+    {
+      const PetscReal w[4]  = {(1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty};
+      /* gradients of the weights: the rate of change of the deposited area is sum S v . grad s */
+      const PetscReal wx[4] = {-(1 - ty) / hx, (1 - ty) / hx, -ty / hx, ty / hx}, wy[4] = {-(1 - tx) / hy, -tx / hy, (1 - tx) / hy, tx / hy};
+      const PetscInt  ii[4] = {i, i + 1, i, i + 1}, jj[4] = {j, j, j + 1, j + 1};
+      for (PetscInt k = 0; k < 4; k++) {
+        PetscScalar *n = a[jj[k]][ii[k]];
+        n[GF_RS] += w[k] * S; /* solid area, converted below */
+        n[GF_C] += w[k] * V;  /* weight of the velocity average */
+        n[GF_UX] += w[k] * V * vx[p];
+        n[GF_UY] += w[k] * V * vy[p];
+        n[GF_DRS] += S * (wx[k] * vx[p] + wy[k] * vy[p]);
+      }
+    }
+    tot[0] += S;
+    tot[1] += V * vx[p];
+    tot[2] += V * vy[p];
+    PetscCheck(!PetscIsInfOrNanReal(vx[p]) && !PetscIsInfOrNanReal(vy[p]), PETSC_COMM_SELF, PETSC_ERR_FP, "Grain %" PetscInt_FMT " has a NaN or Inf velocity (%g, %g) m/s", g->in[GI_ID][p], (double)vx[p], (double)vy[p]);
+  }
+  PetscCall(DMDAVecRestoreArrayDOF(fl->daf, fl->Gloc, &a));
+  PetscCall(VecSet(fl->G, 0));
+  PetscCall(DMLocalToGlobal(fl->daf, fl->Gloc, ADD_VALUES, fl->G));
+  PetscCallMPI(MPIU_Allreduce(tot, fl->dep_grains, 3, MPIU_REAL, MPIU_SUM, dom->comm));
+  /* sums -> fields on the owned nodes */
+  PetscCall(DMDAGetCorners(fl->daf, &xs, &ys, NULL, &xm, &ym, NULL));
+  PetscCall(DMDAVecGetArrayDOF(fl->daf, fl->G, &a));
+  fl->dep_grid[0] = fl->dep_grid[1] = fl->dep_grid[2] = 0;
+  {
+    const PetscReal a2 = fl->a_perm * fl->a_perm / (9 * fl->K_cc * fl->mu);
+    for (PetscInt j = ys; j < ys + ym; j++)
+      for (PetscInt i = xs; i < xs + xm; i++) {
+        PetscScalar    *n    = a[j][i];
+        const PetscReal area = hx * hy * ((i == 0 || i == dom->Mx - 1) ? 0.5 : 1) * ((j == 0 || j == dom->My - 1) ? 0.5 : 1);
+        const PetscReal phi2 = PetscRealPart(n[GF_RS]) / area, rs = fl->f3d * phi2;
+        const PetscReal rsc  = PetscMin(PetscMax(rs, fl->rs_min), fl->rs_max);
+        const PetscReal V    = PetscRealPart(n[GF_C]);
+        fl->dep_grid[0] += PetscRealPart(n[GF_RS]);
+        fl->dep_grid[1] += PetscRealPart(n[GF_UX]);
+        fl->dep_grid[2] += PetscRealPart(n[GF_UY]);
+        n[GF_PHI2] = phi2;
+        n[GF_RS]   = rs;
+        n[GF_UX]   = V > 0 ? n[GF_UX] / V : 0;
+        n[GF_UY]   = V > 0 ? n[GF_UY] / V : 0;
+        n[GF_C]    = a2 * PetscPowRealInt(1 - rsc, 3) / (rsc * rsc);
+      }
+  }
+  PetscCall(DMDAVecRestoreArrayDOF(fl->daf, fl->G, &a));
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, fl->dep_grid, 3, MPIU_REAL, MPIU_SUM, dom->comm));
+  PetscCall(PetscLogEventEnd(GritLog.deposit, 0, 0, 0, 0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Right-hand side f = -integral over the control volume of div u, written as
+ * div(phi u) - d rho_s/dt (the same in the continuum, by solid continuity):
+ * the flux of phi u through the faces (face value = mean of the two nodes, zero
+ * through the edges) minus the exact rate of change of the deposited solid
+ * fraction, f3d sum_p S_p v_p . grad s_i(x_p). A purely node-based div u (face
+ * means of u) cannot see velocities alternating from node to node, so grains
+ * arranged that way would fall without drag; the grain term sees them.
+ * Then the pressure solve, and ghosted fields for the interpolation. */
+PetscErrorCode GritFluidSolve(GritFluid *fl, const GritDomain *dom)
+{
+  PetscScalar ***a, **f;
+  PetscInt       xs, ys, xm, ym;
+  const PetscInt Mx = dom->Mx, My = dom->My;
+  PetscFunctionBeginUser;
+  PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  PetscCall(VecStrideGather(fl->G, GF_C, fl->c, INSERT_VALUES));
+  PetscCall(DMDAGetCorners(dom->da, &xs, &ys, NULL, &xm, &ym, NULL));
+  PetscCall(DMDAVecGetArrayDOFRead(fl->daf, fl->Gloc, &a));
+  PetscCall(DMDAVecGetArray(dom->da, fl->rhs, &f));
+  for (PetscInt j = ys; j < ys + ym; j++)
+    for (PetscInt i = xs; i < xs + xm; i++) {
+      const PetscReal ly = dom->hy * ((j == 0 || j == My - 1) ? 0.5 : 1), lx = dom->hx * ((i == 0 || i == Mx - 1) ? 0.5 : 1);
+      PetscReal       out = 0;
+#define PHIU(jj, ii, c) ((1 - PetscRealPart(a[jj][ii][GF_RS])) * PetscRealPart(a[jj][ii][c]))
+      if (i < Mx - 1) out += 0.5 * (PHIU(j, i, GF_UX) + PHIU(j, i + 1, GF_UX)) * ly;
+      if (i > 0) out -= 0.5 * (PHIU(j, i, GF_UX) + PHIU(j, i - 1, GF_UX)) * ly;
+      if (j < My - 1) out += 0.5 * (PHIU(j, i, GF_UY) + PHIU(j + 1, i, GF_UY)) * lx;
+      if (j > 0) out -= 0.5 * (PHIU(j, i, GF_UY) + PHIU(j - 1, i, GF_UY)) * lx;
+#undef PHIU
+      f[j][i] = -(out - fl->f3d * PetscRealPart(a[j][i][GF_DRS]));
+    }
+  PetscCall(DMDAVecRestoreArray(dom->da, fl->rhs, &f));
+  PetscCall(DMDAVecRestoreArrayDOFRead(fl->daf, fl->Gloc, &a));
+  PetscCall(PetscLogEventBegin(GritLog.pressure, 0, 0, 0, 0));
+  PetscCall(GritPressureSetCoefficient(fl->P, fl->c));
+  PetscCall(GritPressureSolve(fl->P, fl->rhs, fl->p));
+  PetscCall(PetscLogEventEnd(GritLog.pressure, 0, 0, 0, 0));
+  {
+    PetscInt its;
+    PetscCall(GritPressureGetStats(fl->P, &its, NULL, NULL));
+    fl->kspits += its;
+  }
+  fl->nsolves++;
+  PetscCall(VecStrideScatter(fl->p, GF_P, fl->G, INSERT_VALUES));
+  PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Fluid forces on the owned grains from the held fields, added to fx, fy; and
+ * the inverse inertial mass. PF/PD/AM are compile-time constants at each call. */
+static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFluid *fl, const GritDomain *dom, const GritParams *par, GritGrains *g, const int PF, const int PD, const int AM)
+{
+  const PetscScalar *a;
+  PetscInt           gxs, gys, gxm;
+  const PetscReal    hx = dom->hx, hy = dom->hy, h = par->h, rf = par->rho_f, cpd = 12 * fl->mu / h, rsmin = fl->rs_min, rsmax = fl->rs_max;
+  const PetscReal   *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R], *m = g->re[GR_M];
+  PetscFunctionBeginUser;
+  PetscCall(DMDAGetGhostCorners(fl->daf, &gxs, &gys, NULL, &gxm, NULL, NULL));
+  PetscCall(VecGetArrayRead(fl->Gloc, &a));
+  for (PetscInt p = 0; p < g->nown; p++) {
+    PetscInt  i, j;
+    PetscReal tx, ty;
+    Cell(x[p], y[p], hx, hy, dom->Mx, dom->My, &i, &j, &tx, &ty);
+    {
+      /* flat index of node (i, j) in the ghosted local array, GF_NF values per node */
+      const PetscScalar *n00 = a + GF_NF * ((j - gys) * gxm + (i - gxs)), *n10 = n00 + GF_NF, *n01 = n00 + GF_NF * gxm, *n11 = n01 + GF_NF;
+      const PetscReal    w00 = (1 - tx) * (1 - ty), w10 = tx * (1 - ty), w01 = (1 - tx) * ty, w11 = tx * ty;
+      const PetscReal    rs  = w00 * n00[GF_RS] + w10 * n10[GF_RS] + w01 * n01[GF_RS] + w11 * n11[GF_RS];
+      const PetscReal    rsc = PetscMax(rs, rsmin), phi = 1 - PetscMin(rs, rsmax);
+      const PetscReal    gx  = ((n10[GF_P] - n00[GF_P]) * (1 - ty) + (n11[GF_P] - n01[GF_P]) * ty) / hx;
+      const PetscReal    gy  = ((n01[GF_P] - n00[GF_P]) * (1 - tx) + (n11[GF_P] - n10[GF_P]) * tx) / hy;
+      const PetscReal    S = PETSC_PI * r[p] * r[p], V = S * h;
+      if (PF) {
+        g->fx[p] -= V * gx / rsc;
+        g->fy[p] -= V * gy / rsc;
+      }
+      if (PD) { /* fluid velocity from Darcy: v_f = u - (kappa/mu) grad p / phi */
+        const PetscReal c  = w00 * n00[GF_C] + w10 * n10[GF_C] + w01 * n01[GF_C] + w11 * n11[GF_C];
+        const PetscReal ux = w00 * n00[GF_UX] + w10 * n10[GF_UX] + w01 * n01[GF_UX] + w11 * n11[GF_UX];
+        const PetscReal uy = w00 * n00[GF_UY] + w10 * n10[GF_UY] + w01 * n01[GF_UY] + w11 * n11[GF_UY];
+        g->fx[p] -= cpd * S / rsc * (ux - c * gx / phi);
+        g->fy[p] -= cpd * S / rsc * (uy - c * gy / phi);
+      }
+      if (AM) g->minv[p] = 1 / (m[p] + rf * phi * V / rsc);
+    }
+  }
+  PetscCall(VecRestoreArrayRead(fl->Gloc, &a));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidForces(GritFluid *fl, const GritDomain *dom, const GritParams *par, GritGrains *g)
+{
+  const int pf = fl->pressure_force, pd = fl->plate_drag, am = fl->added_mass;
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(GritLog.fluidforce, 0, 0, 0, 0));
+  if (pf && !pd && !am) PetscCall(ForcesKernel(fl, dom, par, g, 1, 0, 0));
+  else if (pf && pd && !am) PetscCall(ForcesKernel(fl, dom, par, g, 1, 1, 0));
+  else if (pf && pd && am) PetscCall(ForcesKernel(fl, dom, par, g, 1, 1, 1));
+  else if (pf && !pd && am) PetscCall(ForcesKernel(fl, dom, par, g, 1, 0, 1));
+  else if (!pf && pd && !am) PetscCall(ForcesKernel(fl, dom, par, g, 0, 1, 0));
+  else if (!pf && pd && am) PetscCall(ForcesKernel(fl, dom, par, g, 0, 1, 1));
+  else if (!pf && !pd && am) PetscCall(ForcesKernel(fl, dom, par, g, 0, 0, 1));
+  PetscCall(PetscLogEventEnd(GritLog.fluidforce, 0, 0, 0, 0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidView(const GritFluid *fl, PetscViewer v)
+{
+  PetscFunctionBeginUser;
+  if (!fl->on) {
+    PetscCall(PetscViewerASCIIPrintf(v, "Fluid: none (buoyancy only)\n"));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(PetscViewerASCIIPrintf(v, "Fluid: incompressible Darcy, mu %g Pa s, Carman-Kozeny K %g, a %g m, rho_s clamped to [%g, %g], 3-D factor %g; pressure force %s, fluid-plate drag %s, added mass %s; solve every %" PetscInt_FMT " steps\n", (double)fl->mu, (double)fl->K_cc,
+                                   (double)fl->a_perm, (double)fl->rs_min, (double)fl->rs_max, (double)fl->f3d, fl->pressure_force ? "on" : "off", fl->plate_drag ? "on" : "off", fl->added_mass ? "on" : "off", fl->solve_every));
+  PetscCall(GritPressureView(fl->P, v));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Grid fields into an open snapshot: /fields/{solid_fraction, solid_fraction_2d, pressure, permeability_over_mu, grain_velocity} */
+PetscErrorCode GritFluidWrite(GritFluid *fl, const GritDomain *dom, PetscViewer v)
+{
+  Vec       s, u;
+  DM        da2;
+  PetscReal sp[2] = {dom->hx, dom->hy}, org[2] = {0, 0};
+  const struct {
+    const char *name;
+    PetscInt    comp;
+  } sc[] = {{"solid_fraction", GF_RS}, {"solid_fraction_2d", GF_PHI2}, {"pressure", GF_P}, {"permeability_over_mu", GF_C}};
+  PetscFunctionBeginUser;
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscViewerHDF5PushGroup(v, "/fields"));
+  PetscCall(PetscViewerHDF5WriteAttribute(v, "/fields", "spacing", PETSC_REAL, &sp[0]));
+  PetscCall(PetscViewerHDF5WriteAttribute(v, "/fields", "spacing_y", PETSC_REAL, &sp[1]));
+  PetscCall(PetscViewerHDF5WriteAttribute(v, "/fields", "origin", PETSC_REAL, &org[0]));
+  PetscCall(DMGetGlobalVector(dom->da, &s));
+  for (size_t k = 0; k < sizeof(sc) / sizeof(sc[0]); k++) {
+    PetscCall(VecStrideGather(fl->G, sc[k].comp, s, INSERT_VALUES));
+    PetscCall(PetscObjectSetName((PetscObject)s, sc[k].name));
+    PetscCall(VecView(s, v));
+  }
+  PetscCall(DMDACreateCompatibleDMDA(dom->da, 2, &da2));
+  PetscCall(DMGetGlobalVector(da2, &u));
+  PetscCall(VecStrideGather(fl->G, GF_UX, s, INSERT_VALUES));
+  PetscCall(VecStrideScatter(s, 0, u, INSERT_VALUES));
+  PetscCall(VecStrideGather(fl->G, GF_UY, s, INSERT_VALUES));
+  PetscCall(VecStrideScatter(s, 1, u, INSERT_VALUES));
+  PetscCall(PetscObjectSetName((PetscObject)u, "grain_velocity"));
+  PetscCall(VecView(u, v));
+  PetscCall(DMRestoreGlobalVector(da2, &u));
+  PetscCall(DMDestroy(&da2));
+  PetscCall(DMRestoreGlobalVector(dom->da, &s));
+  PetscCall(PetscViewerHDF5PopGroup(v));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidDestroy(GritFluid *fl)
+{
+  PetscFunctionBeginUser;
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(GritPressureDestroy(&fl->P));
+  PetscCall(VecDestroy(&fl->c));
+  PetscCall(VecDestroy(&fl->rhs));
+  PetscCall(VecDestroy(&fl->p));
+  PetscCall(VecDestroy(&fl->G));
+  PetscCall(VecDestroy(&fl->Gloc));
+  PetscCall(DMDestroy(&fl->daf));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -1,0 +1,420 @@
+/* Incompressible Darcy pressure: A p = f on the node-centred DMDA (see pressure.h and
+ * docs/pressure.md).
+ *
+ * Node (i,j) owns the control volume [x_i - hx/2, x_i + hx/2] x [y_j - hy/2, y_j + hy/2]
+ * clipped to the cell. The flux through the face between nodes a and b (a distance h
+ * apart, face length L) is T (p_b - p_a) with T = c_f L / h and c_f the harmonic mean
+ * of c_a and c_b; faces on the cell edges carry no flux. Row a of A holds
+ *     A_aa = sum_b T_ab,  A_ab = -T_ab,
+ * so A is symmetric (T_ab is computed by the same expression on both sides, bitwise)
+ * and its rows sum to zero (constants are the null space).
+ *
+ * The matrix is stored divided by cscale (the mean of c, option -pressure_scale), so that
+ * its entries are O(hy/hx) whatever the physical size of kappa/mu; the rhs is divided by
+ * the same number, so p is unchanged and the KSP residual is in units of f / c = Pa.
+ */
+#include "pressure.h"
+
+struct _n_GritPressure {
+  MPI_Comm     comm;
+  DM           da; /* internal STAR DMDA with the caller's layout (vectors are interchangeable) */
+  PetscInt     Mx, My;
+  PetscReal    hx, hy;
+  Mat          A; /* A / cscale */
+  MatNullSpace nsp;
+  KSP          ksp;
+  Vec          b, r; /* work: scaled rhs, residual */
+  PetscReal    cscale;
+  PetscBool    scale, warm;
+  PetscInt     reuse_n;     /* rebuild the PC every reuse_n coefficient updates */
+  PetscInt     since_build; /* coefficient updates since the last PC build */
+  PetscInt     ncoef, nsetups, nsolves, its;
+  PetscBool    have_coef, built, needsetup;
+  PetscReal    rnorm; /* ||f - A p||_2 of the last solve, units of f */
+  PetscInt     mg_levels; /* > 0 when the PC is geometric MG */
+  PetscInt     mg_max_coarse;
+};
+
+static PetscLogEvent GP_Assemble, GP_SetUp, GP_Solve;
+
+static PetscErrorCode GritPressureRegisterEvents(void)
+{
+  static PetscBool done = PETSC_FALSE;
+  PetscFunctionBeginUser;
+  if (done) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscLogEventRegister("GritPresAssemble", KSP_CLASSID, &GP_Assemble));
+  PetscCall(PetscLogEventRegister("GritPresSetUp", KSP_CLASSID, &GP_SetUp));
+  PetscCall(PetscLogEventRegister("GritPresSolve", KSP_CLASSID, &GP_Solve));
+  done = PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureControlArea(DM da, PetscReal hx, PetscReal hy, PetscInt i, PetscInt j, PetscReal *area)
+{
+  PetscInt Mx, My;
+  PetscFunctionBeginUser;
+  PetscCall(DMDAGetInfo(da, NULL, &Mx, &My, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL));
+  PetscCheck(i >= 0 && i < Mx && j >= 0 && j < My, PetscObjectComm((PetscObject)da), PETSC_ERR_ARG_OUTOFRANGE, "Node (%" PetscInt_FMT ",%" PetscInt_FMT ") is outside the grid: allowed 0 <= i < %" PetscInt_FMT ", 0 <= j < %" PetscInt_FMT, i, j, Mx, My);
+  *area = hx * hy * ((i == 0 || i == Mx - 1) ? 0.5 : 1.0) * ((j == 0 || j == My - 1) ? 0.5 : 1.0);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* How many times (n-1) halves exactly for both directions, keeping >= 3 nodes and at
+ * least 2 nodes per rank in each direction on the coarsest grid. */
+static PetscInt MGHalvings(PetscInt Mx, PetscInt My, PetscInt px, PetscInt py)
+{
+  PetscInt m = 0, nx = Mx - 1, ny = My - 1;
+  while (nx % 2 == 0 && ny % 2 == 0 && nx / 2 >= 2 && ny / 2 >= 2 && nx / 2 + 1 >= 2 * px && ny / 2 + 1 >= 2 * py) {
+    nx /= 2;
+    ny /= 2;
+    m++;
+  }
+  return m;
+}
+
+/* nearest node count k 2^m + 1 (k >= 2) */
+static PetscInt MGSuggest(PetscInt n, PetscInt m)
+{
+  const PetscInt q = (PetscInt)1 << m;
+  PetscInt       k = (PetscInt)PetscFloorReal((PetscReal)(n - 1) / q + 0.5);
+  return PetscMax(k, 2) * q + 1;
+}
+
+/* Number of halvings so that the coarse grid has ~8-16 intervals along the shorter side. */
+static PetscInt MGGoodHalvings(PetscInt Mx, PetscInt My)
+{
+  PetscInt n = PetscMin(Mx, My) - 1, m = 0;
+  while (n / 2 >= 8) {
+    n /= 2;
+    m++;
+  }
+  return PetscMax(m, 1);
+}
+
+/* Geometric MG on the DMDA: check the grid coarsens, default to Galerkin coarse operators. */
+static PetscErrorCode GritPressureConfigureMG(GritPressure P, PC pc)
+{
+  const char *prefix;
+  PetscBool   user_levels, user_galerkin;
+  PetscInt    L, q, px, py;
+  PetscFunctionBeginUser;
+  PetscCall(KSPGetOptionsPrefix(P->ksp, &prefix));
+  PetscCall(PetscOptionsHasName(NULL, prefix, "-pc_mg_levels", &user_levels));
+  PetscCall(PetscOptionsHasName(NULL, prefix, "-pc_mg_galerkin", &user_galerkin));
+  PetscCall(PCMGGetLevels(pc, &L));
+  PetscCall(DMDAGetInfo(P->da, NULL, NULL, NULL, NULL, &px, &py, NULL, NULL, NULL, NULL, NULL, NULL, NULL));
+  PetscCheck(L >= 1 && L <= 20, P->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -%spc_mg_levels = %" PetscInt_FMT " is out of range: allowed 1..20", prefix, L);
+  q = (PetscInt)1 << (L - 1);
+  if ((P->Mx - 1) % q || (P->My - 1) % q) {
+    const PetscInt m = L - 1;
+    SETERRQ(P->comm, PETSC_ERR_ARG_INCOMP,
+            "Geometric MG (-%spc_type mg) with %" PetscInt_FMT " levels needs (Mx-1) and (My-1) divisible by 2^%" PetscInt_FMT " = %" PetscInt_FMT ", but the grid has %" PetscInt_FMT " x %" PetscInt_FMT " nodes. "
+            "Choose e.g. -da_grid_x %" PetscInt_FMT " -da_grid_y %" PetscInt_FMT " (or -%spc_mg_levels %" PetscInt_FMT ", or -%spc_type gamg)",
+            prefix, L, m, q, P->Mx, P->My, MGSuggest(P->Mx, m), MGSuggest(P->My, m), prefix, MGHalvings(P->Mx, P->My, px, py) + 1, prefix);
+  }
+  if (!user_levels) {
+    const PetscInt cx = (P->Mx - 1) / q + 1, cy = (P->My - 1) / q + 1, m = MGGoodHalvings(P->Mx, P->My);
+    PetscCheck(cx * cy <= P->mg_max_coarse, P->comm, PETSC_ERR_ARG_INCOMP,
+               "Geometric MG (-%spc_type mg) on %" PetscInt_FMT " x %" PetscInt_FMT " nodes: (n-1) halves only %" PetscInt_FMT " times, leaving a %" PetscInt_FMT " x %" PetscInt_FMT " coarse grid (more than -%smg_max_coarse %" PetscInt_FMT " nodes). "
+               "Choose a grid whose (n-1) halves, e.g. -da_grid_x %" PetscInt_FMT " -da_grid_y %" PetscInt_FMT ", or set -%spc_mg_levels explicitly, or use -%spc_type gamg",
+               prefix, P->Mx, P->My, L - 1, cx, cy, prefix, P->mg_max_coarse, MGSuggest(P->Mx, m), MGSuggest(P->My, m), prefix, prefix);
+  }
+  if (!user_galerkin) PetscCall(PCMGSetGalerkin(pc, PC_MG_GALERKIN_BOTH));
+  else {
+    PCMGGalerkinType g;
+    PetscCall(PCMGGetGalerkin(pc, &g));
+    PetscCheck(g == PC_MG_GALERKIN_BOTH || g == PC_MG_GALERKIN_PMAT, P->comm, PETSC_ERR_ARG_INCOMP, "Option -%spc_mg_galerkin %s is not supported: the coarse operators must be Galerkin (allowed: both, pmat)", prefix, PCMGGalerkinTypes[g]);
+  }
+  P->mg_levels = L;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureCreate(DM da, PetscReal hx, PetscReal hy, GritPressure *Pout)
+{
+  GritPressure     P;
+  MPI_Comm         comm;
+  PetscBool        isda, ismg;
+  PetscInt         dim, Mx, My, px, py, dof, sw, m;
+  DMBoundaryType   bx, by;
+  DMDAStencilType  st;
+  const PetscInt  *lx, *ly;
+  PC               pc;
+  PetscFunctionBeginUser;
+  PetscCheck(da && Pout, PETSC_COMM_SELF, PETSC_ERR_ARG_NULL, "GritPressureCreate: null DM or output pointer");
+  PetscCall(GritPressureRegisterEvents());
+  PetscCall(PetscObjectGetComm((PetscObject)da, &comm));
+  PetscCall(PetscObjectTypeCompare((PetscObject)da, DMDA, &isda));
+  PetscCheck(isda, comm, PETSC_ERR_ARG_WRONG, "GritPressureCreate needs a DMDA");
+  PetscCall(DMDAGetInfo(da, &dim, &Mx, &My, NULL, &px, &py, NULL, &dof, &sw, &bx, &by, NULL, &st));
+  PetscCheck(dim == 2 && dof == 1 && sw >= 1, comm, PETSC_ERR_ARG_WRONG, "GritPressureCreate needs a 2-D DMDA with dof 1 and stencil width >= 1 (got dim %" PetscInt_FMT ", dof %" PetscInt_FMT ", width %" PetscInt_FMT ")", dim, dof, sw);
+  PetscCheck(bx == DM_BOUNDARY_NONE && by == DM_BOUNDARY_NONE, comm, PETSC_ERR_ARG_WRONG, "GritPressureCreate needs DM_BOUNDARY_NONE in x and y (closed cell)");
+  PetscCheck(Mx >= 2 && My >= 2, comm, PETSC_ERR_ARG_OUTOFRANGE, "Grid %" PetscInt_FMT " x %" PetscInt_FMT " is too small: allowed -da_grid_x/-da_grid_y >= 2", Mx, My);
+  PetscCheck(hx > 0 && hy > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Node spacing hx = %g m, hy = %g m: allowed > 0", (double)hx, (double)hy);
+
+  PetscCall(PetscNew(&P));
+  P->comm          = comm;
+  P->Mx            = Mx;
+  P->My            = My;
+  P->hx            = hx;
+  P->hy            = hy;
+  P->cscale        = 1.0;
+  P->scale         = PETSC_TRUE;
+  P->warm          = PETSC_TRUE;
+  P->reuse_n       = 1;
+  P->mg_max_coarse = 2500;
+
+  PetscOptionsBegin(comm, "pressure_", "Darcy pressure solver (also -pressure_ksp_*, -pressure_pc_*)", "GritPressure");
+  PetscCall(PetscOptionsInt("-reuse_pc", "Rebuild the preconditioner only every N coefficient updates, reuse it in between (updates)", "GritPressureSetCoefficient", P->reuse_n, &P->reuse_n, NULL));
+  PetscCall(PetscOptionsBool("-warm_start", "Use the incoming p as the initial guess (-)", "GritPressureSolve", P->warm, &P->warm, NULL));
+  PetscCall(PetscOptionsBool("-scale", "Store A and f divided by the mean of c = kappa/mu, so matrix entries are O(hy/hx) (-)", "GritPressureSetCoefficient", P->scale, &P->scale, NULL));
+  PetscCall(PetscOptionsInt("-mg_max_coarse", "Geometric MG with automatic levels: largest coarse grid accepted (nodes)", "GritPressureCreate", P->mg_max_coarse, &P->mg_max_coarse, NULL));
+  PetscOptionsEnd();
+  PetscCheck(P->reuse_n >= 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -pressure_reuse_pc = %" PetscInt_FMT " is out of range: allowed >= 1 (1 = rebuild at every coefficient update)", P->reuse_n);
+  PetscCheck(P->mg_max_coarse >= 4, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -pressure_mg_max_coarse = %" PetscInt_FMT " is out of range: allowed >= 4 nodes", P->mg_max_coarse);
+
+  /* Internal DMDA: same sizes and ownership as the caller's, STAR stencil (the 5-point
+   * pattern exactly, whatever the caller's stencil), unaffected by -da_ options. */
+  PetscCall(DMDAGetOwnershipRanges(da, &lx, &ly, NULL));
+  PetscCall(DMDACreate2d(comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_STAR, Mx, My, px, py, 1, 1, lx, ly, &P->da));
+  PetscCall(DMSetUp(P->da));
+  /* Geometric MG reads its default number of levels from the DM's refinement level */
+  m = MGHalvings(Mx, My, px, py);
+  PetscCall(DMSetRefineLevel(P->da, m));
+
+  PetscCall(DMCreateMatrix(P->da, &P->A));
+  PetscCall(PetscObjectSetName((PetscObject)P->A, "GritPressureOperator"));
+  PetscCall(MatSetOption(P->A, MAT_SYMMETRIC, PETSC_TRUE));
+  PetscCall(MatSetOption(P->A, MAT_SYMMETRY_ETERNAL, PETSC_TRUE));
+  PetscCall(MatNullSpaceCreate(comm, PETSC_TRUE, 0, NULL, &P->nsp));
+  PetscCall(MatSetNullSpace(P->A, P->nsp));
+  PetscCall(MatSetTransposeNullSpace(P->A, P->nsp));
+  PetscCall(DMCreateGlobalVector(P->da, &P->b));
+  PetscCall(VecDuplicate(P->b, &P->r));
+
+  PetscCall(KSPCreate(comm, &P->ksp));
+  PetscCall(KSPSetOptionsPrefix(P->ksp, "pressure_"));
+  PetscCall(KSPSetType(P->ksp, KSPCG));
+  PetscCall(KSPGetPC(P->ksp, &pc));
+  PetscCall(PCSetType(pc, PCGAMG));
+  PetscCall(KSPSetTolerances(P->ksp, 1e-8, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
+  /* the same residual norm ||f - A p|| for every preconditioner, so iteration counts compare */
+  PetscCall(KSPSetNormType(P->ksp, KSP_NORM_UNPRECONDITIONED));
+  PetscCall(KSPSetInitialGuessNonzero(P->ksp, P->warm));
+  PetscCall(KSPSetOperators(P->ksp, P->A, P->A));
+  PetscCall(KSPSetDM(P->ksp, P->da));
+  PetscCall(KSPSetDMActive(P->ksp, PETSC_FALSE)); /* our matrix and rhs; the DM only gives MG its hierarchy */
+  PetscCall(KSPSetFromOptions(P->ksp));
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCMG, &ismg));
+  if (ismg) PetscCall(GritPressureConfigureMG(P, pc));
+  *Pout = P;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureSetCoefficient(GritPressure P, Vec c)
+{
+  Vec            cl;
+  PetscScalar  **ca;
+  PetscReal      cmin, csum, ih;
+  PetscInt       xs, ys, xm, ym, imin;
+  const PetscInt Mx = P->Mx, My = P->My;
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(GP_Assemble, 0, 0, 0, 0));
+  PetscCall(VecMin(c, &imin, &cmin));
+  PetscCheck(cmin > 0 && !PetscIsInfOrNanReal(cmin), P->comm, PETSC_ERR_ARG_OUTOFRANGE, "Coefficient kappa/mu = %g m^2/(Pa s) at node %" PetscInt_FMT " (global index) is out of range: allowed > 0", (double)cmin, imin);
+  PetscCall(VecSum(c, &csum));
+  PetscCheck(!PetscIsInfOrNanReal(csum), P->comm, PETSC_ERR_FP, "Coefficient kappa/mu contains Inf or NaN");
+  P->cscale = P->scale ? csum / (PetscReal)(Mx * My) : 1.0;
+  ih        = 1.0 / P->cscale;
+
+  PetscCall(DMGetLocalVector(P->da, &cl));
+  PetscCall(DMGlobalToLocal(P->da, c, INSERT_VALUES, cl));
+  PetscCall(DMDAVecGetArray(P->da, cl, &ca));
+  PetscCall(DMDAGetCorners(P->da, &xs, &ys, NULL, &xm, &ym, NULL));
+  for (PetscInt j = ys; j < ys + ym; j++) {
+    const PetscReal wy = (j == 0 || j == My - 1) ? 0.5 : 1.0;
+    for (PetscInt i = xs; i < xs + xm; i++) {
+      const PetscReal wx = (i == 0 || i == Mx - 1) ? 0.5 : 1.0;
+      const PetscReal tx = wy * P->hy / P->hx, ty = wx * P->hx / P->hy; /* face length / distance */
+      const PetscReal c0 = PetscRealPart(ca[j][i]) * ih;
+      MatStencil      row = {0}, col[5] = {{0}};
+      PetscScalar     v[5];
+      PetscReal       diag = 0, cn, T;
+      PetscInt        n = 1;
+      row.i = i;
+      row.j = j;
+      /* x-faces have length hy*wy(j) and are shared by nodes in the same row j, so the
+       * neighbour computes the identical T: A is symmetric to the last bit */
+      if (i > 0) {
+        cn = PetscRealPart(ca[j][i - 1]) * ih;
+        T  = 2 * c0 * cn / (c0 + cn) * tx;
+        col[n].i = i - 1; col[n].j = j; v[n++] = -T; diag += T;
+      }
+      if (i < Mx - 1) {
+        cn = PetscRealPart(ca[j][i + 1]) * ih;
+        T  = 2 * c0 * cn / (c0 + cn) * tx;
+        col[n].i = i + 1; col[n].j = j; v[n++] = -T; diag += T;
+      }
+      if (j > 0) {
+        cn = PetscRealPart(ca[j - 1][i]) * ih;
+        T  = 2 * c0 * cn / (c0 + cn) * ty;
+        col[n].i = i; col[n].j = j - 1; v[n++] = -T; diag += T;
+      }
+      if (j < My - 1) {
+        cn = PetscRealPart(ca[j + 1][i]) * ih;
+        T  = 2 * c0 * cn / (c0 + cn) * ty;
+        col[n].i = i; col[n].j = j + 1; v[n++] = -T; diag += T;
+      }
+      col[0] = row;
+      v[0]   = diag;
+      PetscCall(MatSetValuesStencil(P->A, 1, &row, n, col, v, INSERT_VALUES));
+    }
+  }
+  PetscCall(DMDAVecRestoreArray(P->da, cl, &ca));
+  PetscCall(DMRestoreLocalVector(P->da, &cl));
+  PetscCall(MatAssemblyBegin(P->A, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(P->A, MAT_FINAL_ASSEMBLY));
+  PetscCall(PetscLogFlops(34.0 * xm * ym));
+  PetscCall(PetscLogEventEnd(GP_Assemble, 0, 0, 0, 0));
+
+  P->ncoef++;
+  P->have_coef = PETSC_TRUE;
+  if (!P->built) P->needsetup = PETSC_TRUE;
+  else if (++P->since_build >= P->reuse_n) P->needsetup = PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureSetUp(GritPressure P)
+{
+  PC             pc;
+  PCFailedReason reason;
+  PetscFunctionBeginUser;
+  PetscCheck(P->have_coef, P->comm, PETSC_ERR_ORDER, "Call GritPressureSetCoefficient() before GritPressureSetUp()/GritPressureSolve()");
+  if (!P->needsetup) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscLogEventBegin(GP_SetUp, 0, 0, 0, 0));
+  PetscCall(KSPGetPC(P->ksp, &pc));
+  PetscCall(KSPSetReusePreconditioner(P->ksp, PETSC_FALSE));
+  /* A changed in place: KSPSetUp() skips PCSetUp() unless the operators are set again */
+  PetscCall(KSPSetOperators(P->ksp, P->A, P->A));
+  PetscCall(KSPSetUp(P->ksp));
+  PetscCall(PCGetFailedReason(pc, &reason));
+  PetscCheck(reason == PC_NOERROR, P->comm, PETSC_ERR_NOT_CONVERGED, "Pressure preconditioner set-up failed: %s (try another -pressure_pc_type)", PCFailedReasons[reason]);
+  /* from now on only this function rebuilds the preconditioner */
+  PetscCall(KSPSetReusePreconditioner(P->ksp, PETSC_TRUE));
+  PetscCall(PetscLogEventEnd(GP_SetUp, 0, 0, 0, 0));
+  P->nsetups++;
+  P->built       = PETSC_TRUE;
+  P->needsetup   = PETSC_FALSE;
+  P->since_build = 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureSolve(GritPressure P, Vec f, Vec p)
+{
+  KSPConvergedReason reason;
+  PetscReal          bnorm;
+  PetscFunctionBeginUser;
+  PetscCall(GritPressureSetUp(P));
+  PetscCall(PetscLogEventBegin(GP_Solve, 0, 0, 0, 0));
+  PetscCall(VecCopy(f, P->b));
+  PetscCall(VecScale(P->b, 1.0 / P->cscale));
+  PetscCall(MatNullSpaceRemove(P->nsp, P->b)); /* compatible rhs (f sums to zero up to round-off) */
+  PetscCall(VecNorm(P->b, NORM_2, &bnorm));
+  if (!P->warm) PetscCall(VecSet(p, 0.0));
+  if (bnorm == 0.0) { /* p = constant; zero mean */
+    PetscCall(VecSet(p, 0.0));
+    P->its = 0;
+  } else {
+    PetscCall(KSPSolve(P->ksp, P->b, p));
+    PetscCall(KSPGetConvergedReason(P->ksp, &reason));
+    PetscCall(KSPGetIterationNumber(P->ksp, &P->its));
+    if (reason < 0) {
+      PetscReal rn;
+      PetscCall(KSPGetResidualNorm(P->ksp, &rn));
+      PetscCall(PetscLogEventEnd(GP_Solve, 0, 0, 0, 0));
+      SETERRQ(P->comm, PETSC_ERR_NOT_CONVERGED, "Pressure solve did not converge: %s after %" PetscInt_FMT " iterations, residual norm %g (rhs norm %g, both in units of f/c = Pa; rtol from -pressure_ksp_rtol, limit -pressure_ksp_max_it)", KSPConvergedReasons[reason], P->its, (double)rn, (double)bnorm);
+    }
+    PetscCall(MatNullSpaceRemove(P->nsp, p)); /* zero (arithmetic) mean over the nodes */
+  }
+  /* true residual, in units of f */
+  PetscCall(MatMult(P->A, p, P->r));
+  PetscCall(VecAYPX(P->r, -1.0, P->b));
+  PetscCall(VecNorm(P->r, NORM_2, &P->rnorm));
+  P->rnorm *= P->cscale;
+  P->nsolves++;
+  PetscCall(PetscLogEventEnd(GP_Solve, 0, 0, 0, 0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureApplyOperator(GritPressure P, Vec p, Vec Ap)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(P->have_coef, P->comm, PETSC_ERR_ORDER, "Call GritPressureSetCoefficient() before GritPressureApplyOperator()");
+  PetscCall(MatMult(P->A, p, Ap));
+  PetscCall(VecScale(Ap, P->cscale));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureGetStats(GritPressure P, PetscInt *its, PetscReal *rnorm, PetscInt *nsetups)
+{
+  PetscFunctionBeginUser;
+  if (its) *its = P->its;
+  if (rnorm) *rnorm = P->rnorm;
+  if (nsetups) *nsetups = P->nsetups;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureGetKSP(GritPressure P, KSP *ksp)
+{
+  PetscFunctionBeginUser;
+  *ksp = P->ksp;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureGetScale(GritPressure P, PetscReal *cscale)
+{
+  PetscFunctionBeginUser;
+  *cscale = P->cscale;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureSetReuse(GritPressure P, PetscInt n)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(n >= 1, P->comm, PETSC_ERR_ARG_OUTOFRANGE, "Preconditioner reuse interval %" PetscInt_FMT " (-pressure_reuse_pc) is out of range: allowed >= 1", n);
+  P->reuse_n = n;
+  if (P->built && P->since_build >= n) P->needsetup = PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureView(GritPressure P, PetscViewer v)
+{
+  PetscBool iascii;
+  PetscFunctionBeginUser;
+  if (!v) PetscCall(PetscViewerASCIIGetStdout(P->comm, &v));
+  PetscCall(PetscObjectTypeCompare((PetscObject)v, PETSCVIEWERASCII, &iascii));
+  if (iascii) {
+    PetscCall(PetscViewerASCIIPrintf(v, "GritPressure: Darcy pressure, %" PetscInt_FMT " x %" PetscInt_FMT " nodes, hx = %g m, hy = %g m, cell %g m x %g m\n", P->Mx, P->My, (double)P->hx, (double)P->hy, (double)((P->Mx - 1) * P->hx), (double)((P->My - 1) * P->hy)));
+    PetscCall(PetscViewerASCIIPushTab(v));
+    PetscCall(PetscViewerASCIIPrintf(v, "operator: FV 5-point, harmonic face coefficients, no-flux edges, constant null space; stored / %g m^2/(Pa s)%s\n", (double)P->cscale, P->scale ? " (mean of c)" : " (unscaled)"));
+    PetscCall(PetscViewerASCIIPrintf(v, "preconditioner rebuilt every %" PetscInt_FMT " coefficient update(s); warm start %s\n", P->reuse_n, P->warm ? "on" : "off"));
+    if (P->mg_levels) PetscCall(PetscViewerASCIIPrintf(v, "geometric MG: %" PetscInt_FMT " levels, coarse grid %" PetscInt_FMT " x %" PetscInt_FMT "\n", P->mg_levels, (P->Mx - 1) / ((PetscInt)1 << (P->mg_levels - 1)) + 1, (P->My - 1) / ((PetscInt)1 << (P->mg_levels - 1)) + 1));
+    PetscCall(PetscViewerASCIIPrintf(v, "coefficient updates %" PetscInt_FMT ", preconditioner builds %" PetscInt_FMT ", solves %" PetscInt_FMT "; last solve %" PetscInt_FMT " its, ||f - A p|| = %g m^2/s\n", P->ncoef, P->nsetups, P->nsolves, P->its, (double)P->rnorm));
+    PetscCall(KSPView(P->ksp, v));
+    PetscCall(PetscViewerASCIIPopTab(v));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureDestroy(GritPressure *P)
+{
+  PetscFunctionBeginUser;
+  if (!*P) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(KSPDestroy(&(*P)->ksp));
+  PetscCall(MatNullSpaceDestroy(&(*P)->nsp));
+  PetscCall(MatDestroy(&(*P)->A));
+  PetscCall(VecDestroy(&(*P)->b));
+  PetscCall(VecDestroy(&(*P)->r));
+  PetscCall(DMDestroy(&(*P)->da));
+  PetscCall(PetscFree(*P));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
