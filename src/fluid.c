@@ -298,17 +298,14 @@ PetscErrorCode GritFluidWrite(GritFluid *fl, const GritDomain *dom, PetscViewer 
 {
   Vec       s, u;
   DM        da2;
-  PetscReal sp[2] = {dom->hx, dom->hy}, org[2] = {0, 0};
+  const double sp[2] = {(double)dom->hx, (double)dom->hy}, org[2] = {0, 0};
   const struct {
     const char *name;
     PetscInt    comp;
-  } sc[] = {{"solid_fraction", GF_RS}, {"solid_fraction_2d", GF_PHI2}, {"pressure", GF_P}, {"permeability_over_mu", GF_C}};
+  } sc[] = {{"solid_fraction", GF_RS}, {"solid_fraction_2d", GF_PHI2}, {"pressure", GF_P}, {"permeability_over_mu", GF_C}, {"grain_velocity_x", GF_UX}, {"grain_velocity_y", GF_UY}};
   PetscFunctionBeginUser;
   if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PetscViewerHDF5PushGroup(v, "/fields"));
-  PetscCall(PetscViewerHDF5WriteAttribute(v, "/fields", "spacing", PETSC_REAL, &sp[0]));
-  PetscCall(PetscViewerHDF5WriteAttribute(v, "/fields", "spacing_y", PETSC_REAL, &sp[1]));
-  PetscCall(PetscViewerHDF5WriteAttribute(v, "/fields", "origin", PETSC_REAL, &org[0]));
   PetscCall(DMGetGlobalVector(dom->da, &s));
   for (size_t k = 0; k < sizeof(sc) / sizeof(sc[0]); k++) {
     PetscCall(VecStrideGather(fl->G, sc[k].comp, s, INSERT_VALUES));
@@ -326,6 +323,21 @@ PetscErrorCode GritFluidWrite(GritFluid *fl, const GritDomain *dom, PetscViewer 
   PetscCall(DMRestoreGlobalVector(da2, &u));
   PetscCall(DMDestroy(&da2));
   PetscCall(DMRestoreGlobalVector(dom->da, &s));
+  { /* 2-vector attributes (PETSc writes only scalar ones): collective HDF5 calls */
+    hid_t         fid, grp, spc, att;
+    const hsize_t two = 2;
+    const char   *names[2] = {"spacing", "origin"};
+    const double *vals[2]  = {sp, org};
+    PetscCall(PetscViewerHDF5GetFileId(v, &fid));
+    grp = H5Gopen2(fid, "/fields", H5P_DEFAULT);
+    spc = H5Screate_simple(1, &two, NULL);
+    PetscCheck(grp >= 0 && spc >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "HDF5 could not open /fields");
+    for (int k = 0; k < 2; k++) {
+      att = H5Acreate2(grp, names[k], H5T_NATIVE_DOUBLE, spc, H5P_DEFAULT, H5P_DEFAULT);
+      PetscCheck(att >= 0 && H5Awrite(att, H5T_NATIVE_DOUBLE, vals[k]) >= 0 && H5Aclose(att) >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "HDF5 could not write the attribute /fields/%s", names[k]);
+    }
+    PetscCheck(H5Sclose(spc) >= 0 && H5Gclose(grp) >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "HDF5 error");
+  }
   PetscCall(PetscViewerHDF5PopGroup(v));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

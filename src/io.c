@@ -199,13 +199,14 @@ static void XdmfGrains(FILE *f, const char *h5, long long N)
 
 static void XdmfFields(FILE *f, const char *h5, long long mx, long long my, double hx, double hy)
 {
-  const char *fs[4] = {"solid_fraction", "solid_fraction_2d", "pressure", "permeability_over_mu"};
+  /* grain velocity by components: ParaView's XDMF reader mis-reads 2-component arrays on 2-D meshes */
+  const char *fs[6] = {"solid_fraction", "solid_fraction_2d", "pressure", "permeability_over_mu", "grain_velocity_x", "grain_velocity_y"};
   fprintf(f, "    <Grid Name=\"fields\" GridType=\"Uniform\">\n");
-  fprintf(f, "     <Topology TopologyType=\"2DCoRectMesh\" Dimensions=\"%lld %lld\"/>\n", my, mx);
-  fprintf(f, "     <Geometry GeometryType=\"ORIGIN_DXDY\">\n      <DataItem Dimensions=\"2\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">0 0</DataItem>\n      <DataItem Dimensions=\"2\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">%.17g %.17g</DataItem>\n     </Geometry>\n", hy, hx);
-  for (int k = 0; k < 4; k++)
-    fprintf(f, "     <Attribute Name=\"%s\" AttributeType=\"Scalar\" Center=\"Node\">\n      <DataItem Dimensions=\"%lld %lld\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/fields/%s</DataItem>\n     </Attribute>\n", fs[k], my, mx, h5, fs[k]);
-  fprintf(f, "     <Attribute Name=\"grain_velocity\" AttributeType=\"Vector\" Center=\"Node\">\n      <DataItem Dimensions=\"%lld %lld 2\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/fields/grain_velocity</DataItem>\n     </Attribute>\n", my, mx, h5);
+  /* a 3-D co-rectilinear mesh one node thick: ParaView reads it reliably (z, y, x order) */
+  fprintf(f, "     <Topology TopologyType=\"3DCoRectMesh\" Dimensions=\"1 %lld %lld\"/>\n", my, mx);
+  fprintf(f, "     <Geometry GeometryType=\"ORIGIN_DXDYDZ\">\n      <DataItem Dimensions=\"3\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">0 0 0</DataItem>\n      <DataItem Dimensions=\"3\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">1 %.17g %.17g</DataItem>\n     </Geometry>\n", hy, hx);
+  for (int k = 0; k < 6; k++)
+    fprintf(f, "     <Attribute Name=\"%s\" AttributeType=\"Scalar\" Center=\"Node\">\n      <DataItem Dimensions=\"1 %lld %lld\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/fields/%s</DataItem>\n     </Attribute>\n", fs[k], my, mx, h5, fs[k]);
   fprintf(f, "    </Grid>\n");
 }
 

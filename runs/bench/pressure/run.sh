@@ -62,12 +62,12 @@ awk '
 function kv(s,   n, a, i, b) { n = split(s, a, " "); for (i = 2; i <= n; i++) { split(a[i], b, "="); v[b[1]] = b[2] } }
 function w(t) { return sprintf("%.3f (%.0f)", t, t / v["wu"]) }
 BEGIN {
-  printf "| grid | ranks | preconditioner | WU = MatMult (ms) | set-up s (WU) | re-set-up s (WU) | cold: its, s (WU) | warm, PC reused: its, s (WU) | warm, PC rebuilt: its, s (WU) |\n"
-  printf "|---|---|---|---|---|---|---|---|---|\n"
+  printf "| grid | ranks | preconditioner | WU = MatMult (ms) | assembly s (WU) | set-up s (WU) | re-set-up s (WU) | cold: its, s (WU) | warm, PC reused: its, s (WU) | warm, PC rebuilt: its, s (WU) |\n"
+  printf "|---|---|---|---|---|---|---|---|---|---|\n"
 }
 /^RESULT/ {
   delete v; kv($0)
   name = v["label"]; if (name == "gamg-full") name = "gamg, full re-set-up"; if (name == "mg") name = "mg, " v["levels"] " levels, Galerkin"; if (name == "hypre") name = "hypre BoomerAMG"
-  printf "| %s | %s | %s | %.3f | %s | %s | %s, %s | %s, %s | %s, %s |\n", v["grid"], v["ranks"], name, 1e3 * v["wu"], w(v["setup"]), w(v["resetup"]), v["cold_its"], w(v["cold"]), v["warmreuse_its"], w(v["warmreuse"]), v["warmrebuild_its"], w(v["warmrebuild"])
+  printf "| %s | %s | %s | %.3f | %s | %s | %s | %s, %s | %s, %s | %s, %s |\n", v["grid"], v["ranks"], name, 1e3 * v["wu"], w(v["assemble"]), w(v["setup"]), w(v["resetup"]), v["cold_its"], w(v["cold"]), v["warmreuse_its"], w(v["warmreuse"]), v["warmrebuild_its"], w(v["warmrebuild"])
 }' "$res"
 echo "(raw: $res; logs with -log_view: $out/*.log; reps per number: $reps, median)"
