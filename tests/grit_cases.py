@@ -98,6 +98,37 @@ def case_migration(args):
         compare_runs(f"{base}/r1", d, f"migration {n} ranks {px}x{py}")
 
 
+def case_fluid_parallel(args):
+    """Darcy coupling on 1, 2 (2x1, 1x2) ranks: the deposition sums over ranks in a
+    different order and the solver iterates differently, so results agree to the
+    solver tolerance, not bit for bit. With rtol 1e-10 each solve's error is
+    ~1e-10 of the pressure range (the bound: 1e-8, leaving 100x for the
+    conditioning); the solid fraction differs only by round-off of the sums (4 terms
+    of O(1): 1e-12); positions move by the force error over 400 steps, far below
+    1e-9 d."""
+    base = os.path.join(args.workdir, "fluid_parallel")
+    shutil.rmtree(base, ignore_errors=True)
+    opts = SCENE + ["-fluid_model", "darcy", "-fluid_viscosity", "1.82e-5", "-grain_density", "1050",
+                    "-pressure_ksp_rtol", "1e-10", "-dem_t_final", "1", "-dem_max_steps", "400", "-out_every", "100"]
+    run(args, 1, opts + ["-out_dir", f"{base}/r1"])
+    for n, px, py in ((2, 2, 1), (2, 1, 2)):
+        d = f"{base}/r{n}_{px}x{py}"
+        run(args, n, opts + ["-out_dir", d, "-da_processors_x", str(px), "-da_processors_y", str(py)])
+        worst = {}
+        for fa, fb in zip(snaps(f"{base}/r1"), snaps(d)):
+            with h5py.File(fa, "r") as A, h5py.File(fb, "r") as B:
+                dm = A.attrs["grain_diameter"]
+                pa, pb = A["grains/position"][()], B["grains/position"][()]
+                worst["position/d"] = max(worst.get("position/d", 0), float(np.max(np.abs(pa - pb))) / dm)
+                Pa, Pb = A["fields/pressure"][()], B["fields/pressure"][()]
+                rng = float(np.ptp(Pa)) or 1.0
+                worst["pressure/range"] = max(worst.get("pressure/range", 0), float(np.max(np.abs(Pa - Pb))) / rng)
+                Sa, Sb = A["fields/solid_fraction"][()], B["fields/solid_fraction"][()]
+                worst["solid_fraction"] = max(worst.get("solid_fraction", 0), float(np.max(np.abs(Sa - Sb))))
+        print(f"fluid {n} ranks {px}x{py}: max differences to 1 rank: " + ", ".join(f"{k} {v:.2e}" for k, v in worst.items()))
+        assert worst["position/d"] < 1e-9 and worst["pressure/range"] < 1e-8 and worst["solid_fraction"] < 1e-12, worst
+
+
 def case_roundtrip(args):
     base = os.path.join(args.workdir, "roundtrip")
     shutil.rmtree(base, ignore_errors=True)
@@ -180,7 +211,7 @@ def case_badoptions(args):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions"])
+    ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions", "fluid_parallel"])
     ap.add_argument("--grit", required=True)
     ap.add_argument("--mpiexec", default="mpiexec")
     ap.add_argument("--workdir", default="test-work")
