@@ -218,13 +218,19 @@ PetscErrorCode GritPressureSetCoefficient(GritPressure P, Vec c)
   PetscInt       xs, ys, xm, ym, imin;
   const PetscInt Mx = P->Mx, My = P->My;
   PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(GP_Assemble, 0, 0, 0, 0));
   PetscCall(VecMin(c, &imin, &cmin));
   PetscCheck(cmin > 0 && !PetscIsInfOrNanReal(cmin), P->comm, PETSC_ERR_ARG_OUTOFRANGE, "Coefficient kappa/mu = %g m^2/(Pa s) at node %" PetscInt_FMT " (global index) is out of range: allowed > 0", (double)cmin, imin);
   PetscCall(VecSum(c, &csum));
   PetscCheck(!PetscIsInfOrNanReal(csum), P->comm, PETSC_ERR_FP, "Coefficient kappa/mu contains Inf or NaN");
-  P->cscale = P->scale ? csum / (PetscReal)(Mx * My) : 1.0;
-  ih        = 1.0 / P->cscale;
+  /* is a preconditioner build due with this update? */
+  if (!P->built) P->needsetup = PETSC_TRUE;
+  else if (++P->since_build >= P->reuse_n) P->needsetup = PETSC_TRUE;
+  /* the scale changes only with a rebuild, so a reused preconditioner (and its smoothers'
+   * eigenvalue bounds) keeps matching the stored operator up to the physical change */
+  if (P->needsetup || !P->have_coef) P->cscale = P->scale ? csum / (PetscReal)(Mx * My) : 1.0;
+  ih = 1.0 / P->cscale;
+
+  PetscCall(PetscLogEventBegin(GP_Assemble, 0, 0, 0, 0));
 
   PetscCall(DMGetLocalVector(P->da, &cl));
   PetscCall(DMGlobalToLocal(P->da, c, INSERT_VALUES, cl));
@@ -278,8 +284,6 @@ PetscErrorCode GritPressureSetCoefficient(GritPressure P, Vec c)
 
   P->ncoef++;
   P->have_coef = PETSC_TRUE;
-  if (!P->built) P->needsetup = PETSC_TRUE;
-  else if (++P->since_build >= P->reuse_n) P->needsetup = PETSC_TRUE;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -320,8 +324,10 @@ PetscErrorCode GritPressureSolve(GritPressure P, Vec f, Vec p)
   PetscCall(MatNullSpaceRemove(P->nsp, P->b)); /* compatible rhs (f sums to zero up to round-off) */
   PetscCall(VecNorm(P->b, NORM_2, &bnorm));
   if (!P->warm) PetscCall(VecSet(p, 0.0));
-  if (bnorm == 0.0) { /* p = constant; zero mean */
+  if (bnorm == 0.0) { /* p = constant; zero mean. KSPSolve still runs (it stops at once) so
+                        that its monitors and -pressure_ksp_* view options behave as usual */
     PetscCall(VecSet(p, 0.0));
+    PetscCall(KSPSolve(P->ksp, P->b, p));
     P->its = 0;
   } else {
     PetscCall(KSPSolve(P->ksp, P->b, p));

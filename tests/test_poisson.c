@@ -19,8 +19,9 @@ static const char help[] = "Verification of the incompressible Darcy pressure so
  *    (standard dot-product/mat-vec bounds, ||A||_2 <= ||A||_inf for symmetric A).
  *  - Order: the error is C h^2 + O(h^3) (the O(h) truncation error is confined to the
  *    boundary rows, a layer of width h), so the observed order between h and h/2 is
- *    2 + O(h). The finest pair must lie in [1.8, 2.2] and its deviation from 2 must not
- *    exceed that of the coarsest pair (the order converges to 2). The solver error bound
+ *    2 + O(h). The finest pair must lie in [1.8, 2.2] (the brief's 1.8 made symmetric, a
+ *    generous window, not derived) and its deviation from 2 must not exceed that of the
+ *    coarsest pair + 0.02 (the order converges to 2: the sharper check). The solver error bound
  *    must be below 1 % of the discretisation error on every grid, so it cannot pollute it. */
 #include "pressure.h"
 
