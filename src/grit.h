@@ -228,6 +228,7 @@ PetscErrorCode GritParamsView(const GritParams *, PetscViewer);
 PetscErrorCode GritSimCreate(MPI_Comm, GritSim *);
 PetscErrorCode GritSimSetFromOptions(GritSim);
 PetscErrorCode GritCheckUnusedOptions(MPI_Comm, PetscBool ours_only); /* with -options_left: unused options are errors */
+PetscErrorCode GritSimSetUpModules(GritSim);   /* domain, lists, solvers; checks grit's options */
 PetscErrorCode GritSimSetUp(GritSim);
 PetscErrorCode GritSimCheckGrains(GritSim); /* every grain finite and inside the cell */            /* domain, contact, initial state */
 PetscErrorCode GritSimRebuild(GritSim);          /* migrate, sort, ghosts, lists */

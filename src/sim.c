@@ -167,13 +167,21 @@ PetscErrorCode GritSimCheckGrains(GritSim sim)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode GritSimSetUp(GritSim sim)
+/* Domain, cell lists and solvers: everything but the grains. */
+PetscErrorCode GritSimSetUpModules(GritSim sim)
 {
   PetscFunctionBeginUser;
   PetscCall(GritDomainSetUp(&sim->dom, sim->comm, &sim->par, sim->ct.rc));
   PetscCall(GritContactSetUp(&sim->ct, &sim->par, &sim->dom));
   PetscCall(GritFluidSetUp(&sim->fl, &sim->dom));
   PetscCall(GritCheckUnusedOptions(sim->comm, PETSC_TRUE)); /* every module has read its options now */
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimSetUp(GritSim sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(GritSimSetUpModules(sim));
   PetscCall(GritInitApply(sim));
   PetscCall(GritSimCheckGrains(sim));
   PetscCall(GritSimPrime(sim));

@@ -129,6 +129,17 @@ def case_fluid_parallel(args):
         assert worst["position/d"] < 1e-9 and worst["pressure/range"] < 1e-8 and worst["solid_fraction"] < 1e-12, worst
 
 
+def case_scenes(args):
+    """Every scene in runs/ is valid: all options used, all values in range (-grit_check)."""
+    top = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    scenes = sorted(glob.glob(os.path.join(top, "runs", "*.opts")) + glob.glob(os.path.join(top, "runs", "*", "*.opts")))
+    assert len(scenes) >= 8, scenes
+    for sc in scenes:
+        p = run(args, 1, ["-options_file", sc, "-grit_check"])
+        assert "the scene is valid" in p.stdout, p.stdout
+    print(f"scenes: {len(scenes)} options files valid")
+
+
 def case_roundtrip(args):
     base = os.path.join(args.workdir, "roundtrip")
     shutil.rmtree(base, ignore_errors=True)
@@ -211,7 +222,7 @@ def case_badoptions(args):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions", "fluid_parallel"])
+    ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions", "fluid_parallel", "scenes"])
     ap.add_argument("--grit", required=True)
     ap.add_argument("--mpiexec", default="mpiexec")
     ap.add_argument("--workdir", default="test-work")
