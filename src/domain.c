@@ -10,43 +10,35 @@
  */
 #include "grit.h"
 
+/* Region boundaries along one direction: n ranks owning l[] nodes of spacing h
+ * (M nodes); cut[0] = -inf, cut[n] = +inf. Returns the smallest physical width. */
+static PetscReal Cuts(PetscInt n, const PetscInt *l, PetscReal h, PetscInt M, PetscReal *cut)
+{
+  PetscInt  s = 0;
+  PetscReal w = PETSC_MAX_REAL;
+  cut[0]      = PETSC_MIN_REAL;
+  for (PetscInt i = 0; i < n; i++) {
+    s += l[i];
+    cut[i + 1] = (s - 0.5) * h;
+  }
+  cut[n] = PETSC_MAX_REAL;
+  for (PetscInt i = 0; i < n; i++) w = PetscMin(w, PetscMin(cut[i + 1], (M - 1) * h) - PetscMax(cut[i], 0));
+  return w;
+}
+
 /* The owner-of-a-point rule: region boundaries from the DMDA ownership ranges. */
 static PetscErrorCode GritDomainRegions(GritDomain *dom)
 {
   const PetscInt *lx, *ly;
-  PetscInt        s;
   PetscFunctionBeginUser;
   PetscCall(DMDAGetOwnershipRanges(dom->da, &lx, &ly, NULL));
   PetscCall(PetscMalloc1(dom->px + 1, &dom->xcut));
   PetscCall(PetscMalloc1(dom->py + 1, &dom->ycut));
-  dom->xcut[0] = PETSC_MIN_REAL;
-  s            = 0;
-  for (PetscInt i = 0; i < dom->px; i++) {
-    s += lx[i];
-    dom->xcut[i + 1] = (s - 0.5) * dom->hx;
-  }
-  dom->xcut[dom->px] = PETSC_MAX_REAL;
-  dom->ycut[0]       = PETSC_MIN_REAL;
-  s                  = 0;
-  for (PetscInt j = 0; j < dom->py; j++) {
-    s += ly[j];
-    dom->ycut[j + 1] = (s - 0.5) * dom->hy;
-  }
-  dom->ycut[dom->py] = PETSC_MAX_REAL;
-  /* physical extent of the smallest subdomain */
-  dom->minwidth = PETSC_MAX_REAL;
-  for (PetscInt i = 0; i < dom->px; i++) {
-    const PetscReal a = PetscMax(dom->xcut[i], 0), b = PetscMin(dom->xcut[i + 1], (dom->Mx - 1) * dom->hx);
-    dom->minwidth     = PetscMin(dom->minwidth, b - a);
-  }
-  for (PetscInt j = 0; j < dom->py; j++) {
-    const PetscReal a = PetscMax(dom->ycut[j], 0), b = PetscMin(dom->ycut[j + 1], (dom->My - 1) * dom->hy);
-    dom->minwidth     = PetscMin(dom->minwidth, b - a);
-  }
-  dom->xlo = dom->xcut[dom->ix];
-  dom->xhi = dom->xcut[dom->ix + 1];
-  dom->ylo = dom->ycut[dom->iy];
-  dom->yhi = dom->ycut[dom->iy + 1];
+  dom->minwidth = PetscMin(Cuts(dom->px, lx, dom->hx, dom->Mx, dom->xcut), Cuts(dom->py, ly, dom->hy, dom->My, dom->ycut));
+  dom->xlo      = dom->xcut[dom->ix];
+  dom->xhi      = dom->xcut[dom->ix + 1];
+  dom->ylo      = dom->ycut[dom->iy];
+  dom->yhi      = dom->ycut[dom->iy + 1];
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -19,10 +19,14 @@ runit() { # name, extra options
 tref=$(runit ref -fluid_solve_every 1 -pressure_ksp_rtol 1e-10)
 echo "# reference: solve every step, rtol 1e-10: $tref s (T = $T s)"
 printf "%-12s %-8s %10s %12s %12s\n" solve_every rtol "wall (s)" "rms err (d)" "max err (d)"
-for k in 1 2 5 10 20; do
+# the floor: the reference settings on another decomposition (1x2 instead of 2x1): what the
+# dynamics make of round-off-sized differences by time T
+for k in floor 1 2 5 10 20; do
   for rt in 1e-4 1e-6 1e-8; do
-    [ $k -ne 1 ] && [ $rt != 1e-8 ] && [ $k -ne 10 ] && continue
-    t=$(runit k$k-rt$rt -fluid_solve_every $k -pressure_ksp_rtol $rt)
+    extra=()
+    if [ $k = floor ]; then [ $rt = 1e-4 ] || continue; k1=1; rt=1e-10; extra=(-da_processors_x 1 -da_processors_y 2); else k1=$k; fi
+    [ $k != floor ] && [ $k -ne 1 ] && [ $rt != 1e-8 ] && [ $k -ne 10 ] && continue
+    t=$(runit k$k-rt$rt -fluid_solve_every $k1 -pressure_ksp_rtol $rt "${extra[@]}")
     e=$(/usr/bin/python3 - "$out/ref" "$out/k$k-rt$rt" <<'PY'
 import sys, glob, h5py, numpy as np
 a = sorted(glob.glob(sys.argv[1] + "/snap_*.h5"))[-1]; b = sorted(glob.glob(sys.argv[2] + "/snap_*.h5"))[-1]
