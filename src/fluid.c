@@ -88,17 +88,22 @@ PetscErrorCode GritFluidSetUp(GritFluid *fl, const GritDomain *dom)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Bilinear cell and weights of a point, clamped to the grid. */
-static inline void Cell(PetscReal x, PetscReal y, PetscReal hx, PetscReal hy, PetscInt Mx, PetscInt My, PetscInt *i, PetscInt *j, PetscReal *tx, PetscReal *ty)
+/* Bilinear cell and weights of a point, clamped to the grid (ihx, ihy: inverse
+ * spacings). A cast, not floor(): without SSE4.1 floor() is a library call. */
+static inline void Cell(PetscReal x, PetscReal y, PetscReal ihx, PetscReal ihy, PetscInt Mx, PetscInt My, PetscInt *i, PetscInt *j, PetscReal *tx, PetscReal *ty)
 {
-  PetscReal fx = x / hx, fy = y / hy;
-  PetscInt  a = (PetscInt)PetscFloorReal(fx), b = (PetscInt)PetscFloorReal(fy);
-  a   = a < 0 ? 0 : (a > Mx - 2 ? Mx - 2 : a);
-  b   = b < 0 ? 0 : (b > My - 2 ? My - 2 : b);
+  PetscReal fx = x * ihx, fy = y * ihy;
+  PetscInt  a, b;
+  fx  = fx < 0 ? 0 : fx;
+  fy  = fy < 0 ? 0 : fy;
+  a   = (PetscInt)fx;
+  b   = (PetscInt)fy;
+  a   = a > Mx - 2 ? Mx - 2 : a;
+  b   = b > My - 2 ? My - 2 : b;
   fx -= a;
   fy -= b;
-  *tx = fx < 0 ? 0 : (fx > 1 ? 1 : fx);
-  *ty = fy < 0 ? 0 : (fy > 1 ? 1 : fy);
+  *tx = fx > 1 ? 1 : fx;
+  *ty = fy > 1 ? 1 : fy;
   *i  = a;
   *j  = b;
 }
@@ -120,7 +125,7 @@ PetscErrorCode GritFluidDeposit(GritFluid *fl, const GritDomain *dom, const Grit
     PetscInt        i, j;
     PetscReal       tx, ty;
     const PetscReal S = PETSC_PI * r[p] * r[p], V = S * h;
-    Cell(x[p], y[p], hx, hy, dom->Mx, dom->My, &i, &j, &tx, &ty);
+    Cell(x[p], y[p], 1 / hx, 1 / hy, dom->Mx, dom->My, &i, &j, &tx, &ty);
     PetscCheck(i >= gxs && i + 1 < gxs + gxm && j >= gys && j + 1 < gys + gym, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Grain %" PetscInt_FMT " at (%g, %g) m is outside the ghosted grid of its rank", g->in[GI_ID][p], (double)x[p], (double)y[p]);
     {
       const PetscReal w[4]  = {(1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty};
@@ -228,7 +233,7 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
 {
   const PetscScalar *a;
   PetscInt           gxs, gys, gxm;
-  const PetscReal    hx = dom->hx, hy = dom->hy, h = par->h, rf = par->rho_f, cpd = 12 * fl->mu / h, rsmin = fl->rs_min, rsmax = fl->rs_max;
+  const PetscReal    ihx = 1 / dom->hx, ihy = 1 / dom->hy, h = par->h, rf = par->rho_f, cpd = 12 * fl->mu / h, rsmin = fl->rs_min, rsmax = fl->rs_max;
   const PetscReal   *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R], *m = g->re[GR_M];
   PetscFunctionBeginUser;
   PetscCall(DMDAGetGhostCorners(fl->daf, &gxs, &gys, NULL, &gxm, NULL, NULL));
@@ -236,15 +241,15 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
   for (PetscInt p = 0; p < g->nown; p++) {
     PetscInt  i, j;
     PetscReal tx, ty;
-    Cell(x[p], y[p], hx, hy, dom->Mx, dom->My, &i, &j, &tx, &ty);
+    Cell(x[p], y[p], ihx, ihy, dom->Mx, dom->My, &i, &j, &tx, &ty);
     {
       /* flat index of node (i, j) in the ghosted local array, GF_NF values per node */
       const PetscScalar *n00 = a + GF_NF * ((j - gys) * gxm + (i - gxs)), *n10 = n00 + GF_NF, *n01 = n00 + GF_NF * gxm, *n11 = n01 + GF_NF;
       const PetscReal    w00 = (1 - tx) * (1 - ty), w10 = tx * (1 - ty), w01 = (1 - tx) * ty, w11 = tx * ty;
       const PetscReal    rs  = w00 * n00[GF_RS] + w10 * n10[GF_RS] + w01 * n01[GF_RS] + w11 * n11[GF_RS];
       const PetscReal    rsc = PetscMax(rs, rsmin), phi = 1 - PetscMin(rs, rsmax);
-      const PetscReal    gx  = ((n10[GF_P] - n00[GF_P]) * (1 - ty) + (n11[GF_P] - n01[GF_P]) * ty) / hx;
-      const PetscReal    gy  = ((n01[GF_P] - n00[GF_P]) * (1 - tx) + (n11[GF_P] - n10[GF_P]) * tx) / hy;
+      const PetscReal    gx  = ((n10[GF_P] - n00[GF_P]) * (1 - ty) + (n11[GF_P] - n01[GF_P]) * ty) * ihx;
+      const PetscReal    gy  = ((n01[GF_P] - n00[GF_P]) * (1 - tx) + (n11[GF_P] - n10[GF_P]) * tx) * ihy;
       const PetscReal    S = PETSC_PI * r[p] * r[p], V = S * h;
       if (PF) {
         g->fx[p] -= V * gx / rsc;

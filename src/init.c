@@ -51,7 +51,7 @@ PetscErrorCode GritInitSetFromOptions(GritInit *in, MPI_Comm comm)
   PetscCall(PetscOptionsReal("-hex_spacing", "Hex lattice spacing in mean diameters, -init_type hex (-)", "", in->hex_spacing, &in->hex_spacing, NULL));
   PetscCall(PetscOptionsReal("-settle_time", "Longest settling time (s)", "", in->settle_tmax, &in->settle_tmax, NULL));
   PetscCall(PetscOptionsReal("-settle_ke", "Settled when kinetic energy / (N m g d) falls below this (-)", "", in->settle_ke, &in->settle_ke, NULL));
-  PetscCall(PetscOptionsReal("-settle_drag", "Extra linear drag while settling (1/s); <0: 0.5 sqrt(g/d)", "", in->settle_drag, &in->settle_drag, NULL));
+  PetscCall(PetscOptionsReal("-settle_drag", "Extra linear drag while settling (1/s); <0: 2 sqrt(g/H), H the packing height", "", in->settle_drag, &in->settle_drag, NULL));
   PetscCall(PetscOptionsReal("-jitter_velocity", "Random initial speed (m/s); <0: 0.01 sqrt(g d)", "", in->vjitter, &in->vjitter, NULL));
   PetscCall(PetscOptionsBool("-flip", "Turn the settled packing upside down (-)", "", in->flip, &in->flip, NULL));
   PetscCall(PetscOptionsBool("-cache", "Reuse/store the settled packing in -init_cache_dir (-)", "", in->use_cache, &in->use_cache, NULL));
@@ -107,7 +107,15 @@ static PetscErrorCode Settle(GritSim sim)
   sim->fl.on      = PETSC_FALSE; /* a dry packing on a fixed floor, as in the experiment */
   sim->pl.on      = PETSC_FALSE;
   sim->par.floor_v = 0;
-  sim->ct.drag = sim->init.settle_drag >= 0 ? sim->init.settle_drag : 0.5 * PetscSqrtReal(p->g / p->d);
+  { /* default: the drag lets the top of the packing fall its compaction distance at a
+       good fraction of free fall (terminal speed g/c = sqrt(g H)/2), yet quenches the
+       motion within a few fall times; a drag set by the grain scale, sqrt(g/d), was
+       60x too slow for a 7 cm packing */
+    PetscReal ymax = 0;
+    for (PetscInt i = 0; i < sim->gr.nown; i++) ymax = PetscMax(ymax, sim->gr.re[GR_Y][i]);
+    PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &ymax, 1, MPIU_REAL, MPIU_MAX, sim->comm));
+    sim->ct.drag = sim->init.settle_drag >= 0 ? sim->init.settle_drag : 2 * PetscSqrtReal(p->g / PetscMax(ymax, p->d));
+  }
   PetscCall(GritSimPrime(sim));
   while (sim->t < sim->init.settle_tmax) {
     PetscCall(GritSimStep(sim));
@@ -178,7 +186,7 @@ static PetscErrorCode CacheKey(GritSim sim, char *key, size_t len, char *path, s
   const GritInit   *in = &sim->init;
   uint64_t          h = 1469598103934665603ULL;
   PetscFunctionBeginUser;
-  PetscCall(PetscSNPrintf(key, len, "settle-v1 W=%.17g H=%.17g h=%.17g N=%" PetscInt_FMT " d=%.17g spread=%.17g rho_m=%.17g rho_f=%.17g e=%.17g k=%.17g g=%.17g dt=%.17g seed=%" PetscInt_FMT " gap=%.17g tmax=%.17g ke=%.17g drag=%.17g vj=%.17g flip=%d",
+  PetscCall(PetscSNPrintf(key, len, "settle-v2 W=%.17g H=%.17g h=%.17g N=%" PetscInt_FMT " d=%.17g spread=%.17g rho_m=%.17g rho_f=%.17g e=%.17g k=%.17g g=%.17g dt=%.17g seed=%" PetscInt_FMT " gap=%.17g tmax=%.17g ke=%.17g drag=%.17g vj=%.17g flip=%d",
                           (double)p->W, (double)p->H, (double)p->h, p->N, (double)p->d, (double)p->spread, (double)p->rho_m, (double)p->rho_f, (double)p->e, (double)p->k, (double)p->g, (double)sim->ct.dt, in->seed, (double)in->lattice_gap, (double)in->settle_tmax,
                           (double)in->settle_ke, (double)in->settle_drag, (double)in->vjitter, (int)in->flip));
   for (const char *c = key; *c; c++) h = (h ^ (unsigned char)*c) * 1099511628211ULL;
