@@ -178,6 +178,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # --------------------------------------------------------------------------
+
+def _emit_json(out, path):
+    """Print a result as JSON and, with --json PATH, also write it there."""
+    print(json.dumps(out, indent=2))
+    if path:
+        with open(path, "w") as fh:
+            json.dump(out, fh, indent=2)
+    return 0
+
 def _cmd_info(a):
     from .io import read_snapshot, scan_snapshots
 
@@ -296,11 +305,7 @@ def _cmd_civ_check(a):
                              "magnitude_ratio_median", "civ_seconds")}
     out["pixel_size_m"] = list(r["pixel_size"])
     out["civ_params"] = r["civ"].params
-    print(json.dumps(out, indent=2))
-    if a.json:
-        with open(a.json, "w") as fh:
-            json.dump(out, fh, indent=2)
-    return 0
+    return _emit_json(out, a.json)
 
 
 def _cmd_stats(a):
@@ -385,11 +390,7 @@ def _cmd_mixing(a):
     except ValueError as exc:
         out["fit"] = None
         out["fit_error"] = str(exc)
-    print(json.dumps(out, indent=2))
-    if a.json:
-        with open(a.json, "w") as fh:
-            json.dump(out, fh, indent=2)
-    return 0
+    return _emit_json(out, a.json)
 
 
 def _cmd_figures(a):
