@@ -18,8 +18,15 @@ RANGES = {
     "-init_layers": ">= 1", "-init_tracer_fraction": "[0, 1]", "-init_lattice_gap": "[0, 1)",
     "-init_hex_spacing": "[0.5, 4]", "-init_settle_time": ">= 0", "-init_settle_ke": "> 0",
     "-out_interval": ">= 0", "-out_every": ">= 0", "-grit_monitor_every": ">= 1", "-grit_timing_warmup": ">= 0",
+    "-cell_floor_velocity": "<= 0", "-fluid_viscosity": "> 0", "-fluid_carman_kozeny": "> 0",
+    "-fluid_solid_fraction_min": "0 < min < max < 1", "-fluid_solid_fraction_max": "0 < min < max < 1",
+    "-fluid_factor_3d": "(0, 1]", "-fluid_permeability_radius": "> 0", "-fluid_solve_every": ">= 1",
+    "-fluid_added_mass": "needs -fluid_density > 0", "-plate_friction": "[0, 2]", "-plate_janssen": "(0, 2]",
 }
 KEEP_DA = {"-da_grid_x", "-da_grid_y", "-da_processors_x", "-da_processors_y"}
+# PETSc's own sections (their options are in PETSc's manual pages)
+SKIP = ("Star Forest", "Distribution Manager", "Viewer", "Options for", "Matrix", "Preconditioner", "Krylov",
+        "Vector", "Index Set", "PetscDevice", "Root PetscDeviceContext")
 
 HEADER = """# grit options
 
@@ -29,13 +36,14 @@ database: put options in a file, one per line, and run
 which makes grit stop before computing when an option was not used (a typo):
 `Unknown or unused option …`. Every value is range-checked; a bad value stops the run
 before any output is touched, with a message naming the option and the allowed range.
-Solver options of PETSc objects (`-pressure_ksp_*`, `-ts_*`, …) follow PETSc's manual.
+Solver options of PETSc objects (`-pressure_ksp_*`, `-pressure_pc_*`, …) follow PETSc's manual;
+`-grit_check` validates a scene (options, ranges, decomposition) and stops before the grains.
 """
 
 
 def main():
     exe = sys.argv[1] if len(sys.argv) > 1 else "build/grit"
-    txt = subprocess.run([exe, "-help"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True).stdout
+    txt = subprocess.run([exe, "-help", "-fluid_model", "darcy"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True).stdout
     lines = txt.splitlines()
     start = next(i for i, l in enumerate(lines) if l.startswith("Hele-Shaw cell"))
     out = [HEADER]
@@ -46,12 +54,18 @@ def main():
         m = re.match(r"^(\S.*):$", l)
         if m:
             sec = m.group(1)
-            out += ["", f"## {sec}", "", "| option | default | meaning (unit) | allowed |", "|---|---|---|---|"]
+            if not sec.startswith(SKIP):
+                out += ["", f"## {sec}", "", "| option | default | meaning (unit) | allowed |", "|---|---|---|---|"]
+            continue
+        if sec is None or sec.startswith(SKIP):
             continue
         m = re.match(r"^\s+(-\w+)\s*:?\s*<(?:now )?([^:>]*?)\s*(?::[^>]*)?>:?\s*(.*?)\s*(\((?:[A-Za-z]\w*)?\))?\s*$", l)
         if not m:
             continue
         opt, dflt, desc = m.group(1), m.group(2).strip(), m.group(3).replace("|", "/")
+        fm = re.search(r"formerly ([^>]*)>", l)  # the default, where the generator's own options changed the value
+        if fm:
+            dflt = fm.group(1).strip()
         if opt.startswith("-da_") and opt not in KEEP_DA:
             continue
         out.append(f"| `{opt}` | {dflt} | {desc} | {RANGES.get(opt, '')} |")

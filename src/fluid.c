@@ -45,7 +45,7 @@ PetscErrorCode GritFluidSetFromOptions(GritFluid *fl, const GritParams *par, MPI
   fl->added_mass     = PETSC_FALSE;
   fl->plate_drag     = PETSC_FALSE;
   fl->solve_every    = 1;
-  PetscOptionsBegin(comm, "fluid_", "Interstitial fluid", "grit");
+  PetscOptionsBegin(comm, "fluid_", "Fluid model (Darcy)", "grit");
   PetscCall(PetscOptionsEList("-model", "Fluid model: none (dry, buoyancy only) or darcy (incompressible Darcy pressure)", "", models, 2, models[0], &model, NULL));
   PetscCall(PetscOptionsReal("-viscosity", "Dynamic viscosity mu (Pa s)", "", fl->mu, &fl->mu, NULL));
   PetscCall(PetscOptionsReal("-carman_kozeny", "Carman-Kozeny constant K (-)", "", fl->K_cc, &fl->K_cc, NULL));

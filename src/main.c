@@ -13,8 +13,8 @@ int main(int argc, char **argv)
   PetscCall(PetscOptionsHasHelp(NULL, &help_only));
   PetscCall(GritSimCreate(PETSC_COMM_WORLD, &sim));
   PetscCall(GritSimSetFromOptions(sim));
-  if (help_only) { /* list the grid (-da_, -grid_) options too, then stop */
-    PetscCall(GritDomainSetUp(&sim->dom, sim->comm, &sim->par, sim->ct.rc));
+  if (help_only) { /* list the grid (-da_, -grid_) and solver (-pressure_, with -fluid_model darcy) options too, then stop */
+    PetscCall(GritSimSetUpModules(sim));
     PetscCall(GritSimDestroy(&sim));
     PetscCall(PetscFinalize());
     return 0;
