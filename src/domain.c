@@ -52,9 +52,26 @@ PetscErrorCode GritDomainOwnerOf(const GritDomain *dom, PetscReal x, PetscReal y
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Number of grid intervals near x (> 0): with mgf, the one within 5 % of x whose
+ * largest power-of-2 factor is largest (ties: the nearest), so that geometric
+ * multigrid can halve it several times; otherwise the nearest integer. */
+static PetscInt MGFriendly(PetscReal x, PetscBool mgf)
+{
+  const PetscInt n0 = PetscMax(1, (PetscInt)PetscFloorReal(x + 0.5));
+  PetscInt       best = n0, bestp = 0;
+  if (!mgf) return n0;
+  for (PetscInt n = PetscMax(1, (PetscInt)PetscCeilReal(0.95 * x)); n <= (PetscInt)PetscFloorReal(1.05 * x); n++) {
+    PetscInt p = 0, m = n;
+    while (m % 2 == 0) { m /= 2; p++; }
+    if (p > bestp || (p == bestp && PetscAbsReal(n - x) < PetscAbsReal(best - x))) { best = n; bestp = p; }
+  }
+  return best;
+}
+
 PetscErrorCode GritDomainSetUp(GritDomain *dom, MPI_Comm comm, const GritParams *par, PetscReal rc)
 {
-  PetscInt Mx, My;
+  PetscInt  Mx, My;
+  PetscBool mgf = PETSC_TRUE;
   PetscFunctionBeginUser;
   dom->comm = comm;
   PetscCallMPI(MPI_Comm_rank(comm, &dom->rank));
@@ -62,10 +79,11 @@ PetscErrorCode GritDomainSetUp(GritDomain *dom, MPI_Comm comm, const GritParams 
   dom->lfac = 2.5;
   PetscOptionsBegin(comm, "grid_", "Fluid grid and decomposition (also -da_grid_x/y, -da_processors_x/y)", "grit");
   PetscCall(PetscOptionsReal("-spacing", "Node spacing of the DMDA, in mean grain diameters (-)", "", dom->lfac, &dom->lfac, NULL));
+  PetscCall(PetscOptionsBool("-mg_friendly", "Round the number of intervals (within 5 %) to one with the largest power of 2, so geometric multigrid can coarsen (-)", "", mgf, &mgf, NULL));
   PetscOptionsEnd();
   PetscCheck(dom->lfac > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -grid_spacing = %g is out of range: allowed > 0", (double)dom->lfac);
-  Mx = PetscMax(2, (PetscInt)PetscFloorReal(0.5 + par->W / (dom->lfac * par->d)) + 1);
-  My = PetscMax(2, (PetscInt)PetscFloorReal(0.5 + par->H / (dom->lfac * par->d)) + 1);
+  Mx = MGFriendly(par->W / (dom->lfac * par->d), mgf) + 1;
+  My = MGFriendly(par->H / (dom->lfac * par->d), mgf) + 1;
   {
     /* Grains fall, so they are stratified in y: by default split the ranks along x
      * (as many columns as fit subdomains at least 4 r_c wide), the rest along y.

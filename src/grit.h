@@ -219,7 +219,6 @@ struct _n_GritSim {
   GritMonitor mon;
   PetscReal   t, t_final;
   PetscInt    step, max_steps;
-  PetscBool   need_rebuild;
 };
 
 PetscErrorCode GritParamsSetFromOptions(GritParams *, MPI_Comm);
