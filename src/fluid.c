@@ -45,6 +45,7 @@ PetscErrorCode GritFluidSetFromOptions(GritFluid *fl, const GritParams *par, MPI
   fl->added_mass     = PETSC_FALSE;
   fl->plate_drag     = PETSC_FALSE;
   fl->solve_every    = 1;
+  fl->tau_frac       = 1.0;
   PetscOptionsBegin(comm, "fluid_", "Fluid model (Darcy)", "grit");
   PetscCall(PetscOptionsEList("-model", "Fluid model: none (dry, buoyancy only) or darcy (incompressible Darcy pressure)", "", models, 2, models[0], &model, NULL));
   PetscCall(PetscOptionsReal("-viscosity", "Dynamic viscosity mu (Pa s)", "", fl->mu, &fl->mu, NULL));
@@ -56,7 +57,8 @@ PetscErrorCode GritFluidSetFromOptions(GritFluid *fl, const GritParams *par, MPI
   PetscCall(PetscOptionsBool("-pressure_force", "Pressure force -V grad p / rho_s on grains (-)", "", fl->pressure_force, &fl->pressure_force, NULL));
   PetscCall(PetscOptionsBool("-added_mass", "Fluid-coated grain mass m + rho_f phi V / rho_s (-)", "", fl->added_mass, &fl->added_mass, NULL));
   PetscCall(PetscOptionsBool("-plate_drag", "Fluid-plate friction 12 mu v_f / h per unit plate area (-)", "", fl->plate_drag, &fl->plate_drag, NULL));
-  PetscCall(PetscOptionsInt("-solve_every", "Grain steps between pressure solves (-)", "", fl->solve_every, &fl->solve_every, NULL));
+  PetscCall(PetscOptionsInt("-solve_every", "Largest number of grain steps between pressure solves (-)", "", fl->solve_every, &fl->solve_every, NULL));
+  PetscCall(PetscOptionsReal("-solve_tau_fraction", "Solve at least every this fraction of the smallest drag relaxation time rho_m kappa rho_s / mu (-)", "", fl->tau_frac, &fl->tau_frac, NULL));
   PetscOptionsEnd();
   fl->on = (PetscBool)(model == 1);
   PetscCheck(fl->mu > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_viscosity = %g is out of range: allowed > 0 Pa s", (double)fl->mu);
@@ -65,6 +67,7 @@ PetscErrorCode GritFluidSetFromOptions(GritFluid *fl, const GritParams *par, MPI
   PetscCheck(fl->f3d > 0 && fl->f3d <= 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_factor_3d = %g is out of range: allowed (0, 1]", (double)fl->f3d);
   PetscCheck(fl->a_perm > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_permeability_radius = %g is out of range: allowed > 0 m", (double)fl->a_perm);
   PetscCheck(fl->solve_every >= 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_solve_every = %" PetscInt_FMT " is out of range: allowed >= 1", fl->solve_every);
+  PetscCheck(fl->tau_frac > 0 && fl->tau_frac <= 2, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_solve_tau_fraction = %g is out of range: allowed (0, 2]", (double)fl->tau_frac);
   PetscCheck(!fl->added_mass || par->rho_f > 0, comm, PETSC_ERR_ARG_INCOMP, "-fluid_added_mass needs -fluid_density > 0");
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -154,6 +157,7 @@ PetscErrorCode GritFluidDeposit(GritFluid *fl, const GritDomain *dom, const Grit
   PetscCall(DMDAGetCorners(fl->daf, &xs, &ys, NULL, &xm, &ym, NULL));
   PetscCall(DMDAVecGetArrayDOF(fl->daf, fl->G, &a));
   fl->dep_grid[0] = fl->dep_grid[1] = fl->dep_grid[2] = 0;
+  fl->tau_min     = PETSC_MAX_REAL;
   {
     const PetscReal a2 = fl->a_perm * fl->a_perm / (9 * fl->K_cc * fl->mu);
     for (PetscInt j = ys; j < ys + ym; j++)
@@ -171,10 +175,13 @@ PetscErrorCode GritFluidDeposit(GritFluid *fl, const GritDomain *dom, const Grit
         n[GF_UX]   = V > 0 ? n[GF_UX] / V : 0;
         n[GF_UY]   = V > 0 ? n[GF_UY] / V : 0;
         n[GF_C]    = a2 * PetscPowRealInt(1 - rsc, 3) / (rsc * rsc);
+        /* drag relaxation time of a grain here, rho_m kappa rho_s / mu, where grains are */
+        if (rs > fl->rs_min) fl->tau_min = PetscMin(fl->tau_min, par->rho_m * PetscRealPart(n[GF_C]) * rsc);
       }
   }
   PetscCall(DMDAVecRestoreArrayDOF(fl->daf, fl->G, &a));
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, fl->dep_grid, 3, MPIU_REAL, MPIU_SUM, dom->comm));
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &fl->tau_min, 1, MPIU_REAL, MPIU_MIN, dom->comm));
   PetscCall(PetscLogEventEnd(GritLog.deposit, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -292,8 +299,8 @@ PetscErrorCode GritFluidView(const GritFluid *fl, PetscViewer v)
     PetscCall(PetscViewerASCIIPrintf(v, "Fluid: none (buoyancy only)\n"));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
-  PetscCall(PetscViewerASCIIPrintf(v, "Fluid: incompressible Darcy, mu %g Pa s, Carman-Kozeny K %g, a %g m, rho_s clamped to [%g, %g], 3-D factor %g; pressure force %s, fluid-plate drag %s, added mass %s; solve every %" PetscInt_FMT " steps\n", (double)fl->mu, (double)fl->K_cc,
-                                   (double)fl->a_perm, (double)fl->rs_min, (double)fl->rs_max, (double)fl->f3d, fl->pressure_force ? "on" : "off", fl->plate_drag ? "on" : "off", fl->added_mass ? "on" : "off", fl->solve_every));
+  PetscCall(PetscViewerASCIIPrintf(v, "Fluid: incompressible Darcy, mu %g Pa s, Carman-Kozeny K %g, a %g m, rho_s clamped to [%g, %g], 3-D factor %g; pressure force %s, fluid-plate drag %s, added mass %s; solve at most every %" PetscInt_FMT " steps and every %g of the drag relaxation time\n", (double)fl->mu, (double)fl->K_cc,
+                                   (double)fl->a_perm, (double)fl->rs_min, (double)fl->rs_max, (double)fl->f3d, fl->pressure_force ? "on" : "off", fl->plate_drag ? "on" : "off", fl->added_mass ? "on" : "off", fl->solve_every, (double)fl->tau_frac));
   PetscCall(GritPressureView(fl->P, v));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

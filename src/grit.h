@@ -145,7 +145,10 @@ typedef struct {
   PetscReal  f3d;            /* 2-D -> 3-D solid fraction factor */
   PetscReal  a_perm;         /* grain radius in Carman-Kozeny (m) */
   PetscBool  pressure_force, added_mass, plate_drag;
-  PetscInt   solve_every;
+  PetscInt   solve_every;    /* largest number of grain steps between pressure solves */
+  PetscReal  tau_frac;       /* solve at least every tau_frac * tau_min / dt steps */
+  PetscReal  tau_min;        /* smallest drag relaxation time rho_m kappa rho_s / mu of the last fields (s) */
+  PetscInt   next_solve, interval;
   DM         daf;            /* box-stencil DMDA, GF_NF dof, same ownership as the pressure DMDA */
   Vec        G, Gloc;        /* node fields (global, ghosted local) */
   Vec        c, rhs, p;      /* on the pressure DMDA */

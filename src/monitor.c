@@ -33,10 +33,12 @@ PetscErrorCode GritMonitorStep(GritSim sim, PetscBool force)
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, nmm, 2, MPIU_INT, MPI_MIN, sim->comm));
   PetscCall(PetscTime(&now));
   {
+    char fl[128] = "";
+    if (sim->fl.on) PetscCall(PetscSNPrintf(fl, sizeof(fl), "  pressure every %" PetscInt_FMT " steps (tau_min %.2e s), %" PetscInt_FMT " solves, %.1f its/solve", sim->fl.interval, (double)sim->fl.tau_min, sim->fl.nsolves, (double)sim->fl.kspits / PetscMax(1, sim->fl.nsolves)));
     const PetscReal sps = (sim->step - mon->step0) / PetscMax(now - mon->wall0, 1e-9);
     const PetscReal left = sim->max_steps > 0 ? PetscMin((sim->t_final - sim->t) / sim->ct.dt, (PetscReal)(sim->max_steps - sim->step)) : (sim->t_final - sim->t) / sim->ct.dt;
-    PetscCall(PetscPrintf(sim->comm, "grit: step %8" PetscInt_FMT " t %.6e s  %7.1f steps/s  ETA %9.1f s  KE %.4e J  max overlap %.3f %% d  grains/rank %" PetscInt_FMT "-%" PetscInt_FMT "  lists %" PetscInt_FMT "\n", sim->step, (double)sim->t, (double)sps,
-                          (double)(sps > 0 ? PetscMax(left, 0) / sps : 0), (double)ke, (double)(100 * ov / sim->par.d), nmm[0], -nmm[1], sim->ct.nbuilds));
+    PetscCall(PetscPrintf(sim->comm, "grit: step %8" PetscInt_FMT " t %.6e s  %7.1f steps/s  ETA %9.1f s  KE %.4e J  max overlap %.3f %% d  grains/rank %" PetscInt_FMT "-%" PetscInt_FMT "  lists %" PetscInt_FMT "%s\n", sim->step, (double)sim->t, (double)sps,
+                          (double)(sps > 0 ? PetscMax(left, 0) / sps : 0), (double)ke, (double)(100 * ov / sim->par.d), nmm[0], -nmm[1], sim->ct.nbuilds, fl));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -211,9 +211,15 @@ static PetscErrorCode Forces(GritSim sim)
 {
   GritGrains *g = &sim->gr;
   PetscFunctionBeginUser;
-  if (sim->fl.on && sim->step % sim->fl.solve_every == 0) {
-    PetscCall(GritFluidDeposit(&sim->fl, &sim->dom, &sim->par, g));
-    PetscCall(GritFluidSolve(&sim->fl, &sim->dom));
+  if (sim->fl.on && sim->step >= sim->fl.next_solve) {
+    /* the pressure is held between solves, so the drag lags: the lag must stay below
+       the drag relaxation time (work-precision study: solving every 20 steps, 2.4 tau,
+       went unstable in water/glycerol) */
+    GritFluid *fl = &sim->fl;
+    PetscCall(GritFluidDeposit(fl, &sim->dom, &sim->par, g));
+    PetscCall(GritFluidSolve(fl, &sim->dom));
+    fl->interval   = PetscMax(1, PetscMin(fl->solve_every, (PetscInt)(fl->tau_frac * fl->tau_min / sim->ct.dt)));
+    fl->next_solve = sim->step + fl->interval;
   }
   PetscCall(GritContactForces(&sim->ct, &sim->par, &sim->pl, g));
   if (sim->fl.on) PetscCall(GritFluidForces(&sim->fl, &sim->dom, &sim->par, g));
