@@ -324,6 +324,15 @@ PetscErrorCode GritPressureSolve(GritPressure P, Vec f, Vec p)
   PetscCall(MatNullSpaceRemove(P->nsp, P->b)); /* compatible rhs (f sums to zero up to round-off) */
   PetscCall(VecNorm(P->b, NORM_2, &bnorm));
   if (!P->warm) PetscCall(VecSet(p, 0.0));
+  else { /* keep the warm start only if it beats the zero guess: with a right-hand side that
+            has (nearly) vanished - grains come to rest - the old pressure is far off, and
+            relative to the tiny ||f|| CG could never converge from it */
+    PetscReal r0;
+    PetscCall(MatMult(P->A, p, P->r));
+    PetscCall(VecAYPX(P->r, -1.0, P->b));
+    PetscCall(VecNorm(P->r, NORM_2, &r0));
+    if (r0 >= bnorm) PetscCall(VecSet(p, 0.0));
+  }
   if (bnorm == 0.0) { /* p = constant; zero mean. KSPSolve still runs (it stops at once) so
                         that its monitors and -pressure_ksp_* view options behave as usual */
     PetscCall(VecSet(p, 0.0));

@@ -15,6 +15,7 @@ static const char help[] = "Darcy coupling (incompressible limit), verification:
  * five, 7e-6 at ten): grains ten spacings from both edges must move at U
  * within 1e-4 relative. */
 #include "grit.h"
+#include "pressure.h"
 #include <math.h>
 
 static PetscErrorCode MakeSim(const char *opts, GritSim *sim)
@@ -115,6 +116,44 @@ static PetscErrorCode Invalid(PetscInt *fails)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* A warm-started solve whose right-hand side has nearly vanished (grains come to
+ * rest) must still converge: the old pressure is a worse guess than zero. */
+static PetscErrorCode VanishingRhs(PetscInt *fails)
+{
+  DM           da;
+  GritPressure P;
+  Vec          c, f, p;
+  PetscReal    n1, n2;
+  PetscRandom  rnd;
+  PetscFunctionBeginUser;
+  PetscCall(DMDACreate2d(PETSC_COMM_WORLD, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_STAR, 33, 33, PETSC_DECIDE, PETSC_DECIDE, 1, 1, NULL, NULL, &da));
+  PetscCall(DMSetUp(da));
+  PetscCall(GritPressureCreate(da, 1e-3, 1e-3, &P));
+  PetscCall(DMCreateGlobalVector(da, &c));
+  PetscCall(VecDuplicate(c, &f));
+  PetscCall(VecDuplicate(c, &p));
+  PetscCall(VecSet(c, 1e-8));
+  PetscCall(GritPressureSetCoefficient(P, c));
+  PetscCall(PetscRandomCreate(PETSC_COMM_WORLD, &rnd));
+  PetscCall(VecSetRandom(f, rnd));
+  PetscCall(VecShift(f, -0.5));
+  PetscCall(VecSet(p, 0));
+  PetscCall(GritPressureSolve(P, f, p));
+  PetscCall(VecNorm(p, NORM_2, &n1));
+  PetscCall(VecScale(f, 1e-20));
+  PetscCall(GritPressureSolve(P, f, p)); /* warm start from the large solution */
+  PetscCall(VecNorm(p, NORM_2, &n2));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "vanishing rhs: |p| %.3e, then %.3e after scaling f by 1e-20 (ratio %.3e)\n", (double)n1, (double)n2, (double)(n2 / n1)));
+  if (PetscAbsReal(n2 / n1 / 1e-20 - 1) > 1e-6) (*fails)++; /* the solution is linear in f */
+  PetscCall(PetscRandomDestroy(&rnd));
+  PetscCall(VecDestroy(&c));
+  PetscCall(VecDestroy(&f));
+  PetscCall(VecDestroy(&p));
+  PetscCall(GritPressureDestroy(&P));
+  PetscCall(DMDestroy(&da));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 int main(int argc, char **argv)
 {
   PetscInt fails = 0;
@@ -123,6 +162,7 @@ int main(int argc, char **argv)
   PetscCall(Conservation(&fails));
   PetscCall(Plug(&fails));
   PetscCall(Invalid(&fails));
+  PetscCall(VanishingRhs(&fails));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s\n", fails ? "FAILED" : "PASSED"));
   PetscCall(PetscFinalize());
   return fails ? 1 : 0;
