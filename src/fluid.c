@@ -254,22 +254,23 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
       const PetscScalar *n00 = a + GF_NF * ((j - gys) * gxm + (i - gxs)), *n10 = n00 + GF_NF, *n01 = n00 + GF_NF * gxm, *n11 = n01 + GF_NF;
       const PetscReal    w00 = (1 - tx) * (1 - ty), w10 = tx * (1 - ty), w01 = (1 - tx) * ty, w11 = tx * ty;
       const PetscReal    rs  = w00 * n00[GF_RS] + w10 * n10[GF_RS] + w01 * n01[GF_RS] + w11 * n11[GF_RS];
-      const PetscReal    rsc = PetscMax(rs, rsmin), phi = 1 - PetscMin(rs, rsmax);
+      const PetscReal    irsc = 1 / PetscMax(rs, rsmin), phi = 1 - PetscMin(rs, rsmax);
       const PetscReal    gx  = ((n10[GF_P] - n00[GF_P]) * (1 - ty) + (n11[GF_P] - n01[GF_P]) * ty) * ihx;
       const PetscReal    gy  = ((n01[GF_P] - n00[GF_P]) * (1 - tx) + (n11[GF_P] - n10[GF_P]) * tx) * ihy;
       const PetscReal    S = PETSC_PI * r[p] * r[p], V = S * h;
       if (PF) {
-        g->fx[p] -= V * gx / rsc;
-        g->fy[p] -= V * gy / rsc;
+        g->fx[p] -= V * gx * irsc;
+        g->fy[p] -= V * gy * irsc;
       }
       if (PD) { /* fluid velocity from Darcy: v_f = u - (kappa/mu) grad p / phi */
         const PetscReal c  = w00 * n00[GF_C] + w10 * n10[GF_C] + w01 * n01[GF_C] + w11 * n11[GF_C];
         const PetscReal ux = w00 * n00[GF_UX] + w10 * n10[GF_UX] + w01 * n01[GF_UX] + w11 * n11[GF_UX];
         const PetscReal uy = w00 * n00[GF_UY] + w10 * n10[GF_UY] + w01 * n01[GF_UY] + w11 * n11[GF_UY];
-        g->fx[p] -= cpd * S / rsc * (ux - c * gx / phi);
-        g->fy[p] -= cpd * S / rsc * (uy - c * gy / phi);
+        const PetscReal cp = c / phi, k = cpd * S * irsc;
+        g->fx[p] -= k * (ux - cp * gx);
+        g->fy[p] -= k * (uy - cp * gy);
       }
-      if (AM) g->minv[p] = 1 / (m[p] + rf * phi * V / rsc);
+      if (AM) g->minv[p] = 1 / (m[p] + rf * phi * V * irsc);
     }
   }
   PetscCall(VecRestoreArrayRead(fl->Gloc, &a));
