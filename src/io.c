@@ -265,6 +265,27 @@ PetscErrorCode GritOutputMaybeWrite(GritSim sim)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The cache_key attribute as written by grit (a fixed-length string), or NULL when
+ * it is absent or of another type (a file edited by another tool): no match. */
+static PetscErrorCode ReadKey(PetscViewer v, char **key)
+{
+  hid_t fid, att, t;
+  PetscFunctionBeginUser;
+  *key = NULL;
+  PetscCall(PetscViewerHDF5GetFileId(v, &fid));
+  if (H5Aexists(fid, "cache_key") <= 0) PetscFunctionReturn(PETSC_SUCCESS);
+  att = H5Aopen(fid, "cache_key", H5P_DEFAULT);
+  PetscCheck(att >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "HDF5 could not open the attribute cache_key");
+  t = H5Aget_type(att);
+  if (H5Tget_class(t) == H5T_STRING && H5Tis_variable_str(t) == 0) {
+    const size_t n = H5Tget_size(t);
+    PetscCall(PetscCalloc1(n + 1, key));
+    if (H5Aread(att, t, *key) < 0) PetscCall(PetscFree(*key));
+  }
+  PetscCheck(H5Tclose(t) >= 0 && H5Aclose(att) >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "HDF5 error closing cache_key");
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Read the grains of a grit snapshot; each rank keeps those in its region.
  * With key != NULL, *match tells whether the file's cache_key equals key
  * (nothing is added when it does not). */
@@ -287,8 +308,7 @@ PetscErrorCode GritReadGrains(GritSim sim, const char *path, PetscReal *t, Petsc
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/", "time", PETSC_REAL, NULL, t));
   if (key) {
     char *fkey = NULL;
-    PetscCall(PetscViewerHDF5HasAttribute(v, "/", "cache_key", &has));
-    if (has) PetscCall(PetscViewerHDF5ReadAttribute(v, "/", "cache_key", PETSC_STRING, NULL, &fkey));
+    PetscCall(ReadKey(v, &fkey));
     PetscCall(PetscStrcmp(fkey ? fkey : "", key, match));
     PetscCall(PetscFree(fkey));
     if (!*match) {

@@ -140,6 +140,35 @@ def case_scenes(args):
     print(f"scenes: {len(scenes)} options files valid")
 
 
+def case_cache(args):
+    """The settled packing is cached, reused when every parameter it depends on matches,
+    and settled again when one differs (or the cached file's key does not match)."""
+    base = os.path.join(args.workdir, "cache")
+    shutil.rmtree(base, ignore_errors=True)
+    opts = [o for o in SCENE if o not in ("-init_cache", "0")]
+    opts = opts[:opts.index("-init_settle_time")] + opts[opts.index("-init_settle_time") + 2:]
+    common = opts + ["-init_cache_dir", f"{base}/c", "-dem_t_final", "0", "-out_every", "1"]
+    p1 = run(args, 2, common + ["-out_dir", f"{base}/a"])
+    assert "cached the settled packing" in p1.stdout, p1.stdout
+    p2 = run(args, 1, common + ["-out_dir", f"{base}/b"])
+    assert "reusing the settled packing" in p2.stdout, p2.stdout
+    da, _ = load(snaps(f"{base}/a")[0])
+    db, _ = load(snaps(f"{base}/b")[0])
+    for k in da:
+        assert np.array_equal(da[k], db[k]), f"reused packing differs in {k}"
+    p3 = run(args, 1, common + ["-out_dir", f"{base}/c3", "-init_seed", "7"])
+    assert "reusing" not in p3.stdout and "cached the settled packing" in p3.stdout, p3.stdout
+    files = sorted(glob.glob(f"{base}/c/packing-*.h5"))
+    assert len(files) == 2, files
+    # a cache file whose stored key does not match its name is not trusted
+    with h5py.File(files[0], "r+") as f:
+        f.attrs["cache_key"] = "something else"
+    p4 = run(args, 1, common + ["-out_dir", f"{base}/d"])
+    p5 = run(args, 1, common + ["-out_dir", f"{base}/e", "-init_seed", "7"])
+    assert ("does not match" in p4.stdout) != ("does not match" in p5.stdout), (p4.stdout, p5.stdout)
+    print("cache: packing cached (2 ranks), reused bit-identically (1 rank), a new seed settles anew, a mismatching key is refused")
+
+
 def case_roundtrip(args):
     base = os.path.join(args.workdir, "roundtrip")
     shutil.rmtree(base, ignore_errors=True)
@@ -222,7 +251,7 @@ def case_badoptions(args):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions", "fluid_parallel", "scenes"])
+    ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions", "fluid_parallel", "scenes", "cache"])
     ap.add_argument("--grit", required=True)
     ap.add_argument("--mpiexec", default="mpiexec")
     ap.add_argument("--workdir", default="test-work")
