@@ -135,12 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("mixing", help="excess path length and pair separation of a run")
     p.add_argument("directory")
-    p.add_argument("--n", type=int, default=8000, help="grains for the excess path length (default 8000)")
-    p.add_argument("--m", type=int, default=600, help="lowest grains for pair separation (default 600)")
-    p.add_argument("--kind", choices=("vector", "distance", "absolute"), default="vector",
-                   help="definition of Delta d (default vector: <|r_ij(t) - r_ij(0)|>)")
-    p.add_argument("--fit-tmin", type=float, help="fit window start [s after the first frame]")
-    p.add_argument("--fit-tmax", type=float, help="fit window end [s after the first frame]")
+    _add_mixing_args(p)
     p.add_argument("--every", type=int, default=1, help="use every k-th snapshot (default 1)")
     p.add_argument("--json", help="write the results to this file")
 
@@ -150,12 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("runs", nargs="+", metavar="RUN_DIR", help="grit output directories (snap_*.h5)")
     p.add_argument("-o", "--output", required=True, help="output directory")
     p.add_argument("--labels", nargs="+", help="curve labels (default: directory names)")
-    p.add_argument("--n", type=int, default=8000, help="grains for the excess path length (default 8000)")
-    p.add_argument("--m", type=int, default=600, help="lowest grains for pair separation (default 600)")
-    p.add_argument("--kind", choices=("vector", "distance", "absolute"), default="vector",
-                   help="definition of Delta d (default vector)")
-    p.add_argument("--fit-tmin", type=float, help="fit window start [s after the first frame]")
-    p.add_argument("--fit-tmax", type=float, help="fit window end [s after the first frame]")
+    _add_mixing_args(p)
     p.add_argument("--times", type=int, default=5, help="instants in the autocorrelation figure (default 5)")
     p.add_argument("--bin-diameters", type=float, default=2.5,
                    help="velocity bin size in mean diameters (default 2.5)")
@@ -178,6 +168,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # --------------------------------------------------------------------------
+
+
+def _add_mixing_args(p):
+    """Options shared by 'mixing' and 'figures' (thesis section 6.2 measures)."""
+    p.add_argument("--n", type=int, default=8000, help="grains for the excess path length (default 8000)")
+    p.add_argument("--m", type=int, default=600, help="lowest grains for pair separation (default 600)")
+    p.add_argument("--kind", choices=("vector", "distance", "absolute"), default="vector",
+                   help="definition of Delta d (default vector: <|r_ij(t) - r_ij(0)|>)")
+    p.add_argument("--fit-tmin", type=float, help="fit window start [s after the first frame]")
+    p.add_argument("--fit-tmax", type=float, help="fit window end [s after the first frame]")
 
 def _emit_json(out, path):
     """Print a result as JSON and, with --json PATH, also write it there."""

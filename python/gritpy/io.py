@@ -601,12 +601,7 @@ def read_image_sequence(paths: Iterable[str] | str, pattern: str = "*.png") -> n
     ``pattern`` are taken in name order.
     """
     if isinstance(paths, (str, os.PathLike)):
-        d = str(paths)
-        if not os.path.isdir(d):
-            raise GritFormatError(f"{d}: not a directory")
-        paths = sorted(glob.glob(os.path.join(d, pattern)))
-        if not paths:
-            raise GritFormatError(f"{d}: no {pattern} files")
+        paths = list_snapshots(paths, pattern)
     frames = [read_image(p) for p in paths]
     if not frames:
         raise GritFormatError("empty image sequence")
