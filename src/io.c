@@ -70,13 +70,14 @@ PetscErrorCode GritOutputPrepare(GritSim sim)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Scatter a per-grain quantity (bs components, owned order) into id order and write it. */
-static PetscErrorCode WriteReal(GritSim sim, PetscViewer v, const char *name, PetscInt bs, const PetscReal *c0, const PetscReal *c1)
+/* A per-grain quantity (bs = 1 or 2 components, owned order) scattered into a
+ * global Vec in id order: row k holds grain k whatever the decomposition. */
+static PetscErrorCode ById(GritSim sim, PetscInt bs, const PetscReal *c0, const PetscReal *c1, Vec *glob)
 {
-  GritGrains *g = &sim->gr;
-  Vec         loc, glob;
-  IS          is;
-  VecScatter  sc;
+  GritGrains  *g = &sim->gr;
+  Vec          loc;
+  IS           is;
+  VecScatter   sc;
   PetscScalar *a;
   PetscFunctionBeginUser;
   PetscCall(VecCreateSeq(PETSC_COMM_SELF, bs * g->nown, &loc));
@@ -86,42 +87,45 @@ static PetscErrorCode WriteReal(GritSim sim, PetscViewer v, const char *name, Pe
     if (bs == 2) a[bs * i + 1] = c1[i];
   }
   PetscCall(VecRestoreArray(loc, &a));
-  PetscCall(VecCreate(sim->comm, &glob));
-  PetscCall(VecSetSizes(glob, PETSC_DECIDE, bs * sim->par.N));
-  PetscCall(VecSetBlockSize(glob, bs));
-  PetscCall(VecSetType(glob, VECMPI));
+  PetscCall(VecCreate(sim->comm, glob));
+  PetscCall(VecSetSizes(*glob, PETSC_DECIDE, bs * sim->par.N));
+  PetscCall(VecSetBlockSize(*glob, bs));
+  PetscCall(VecSetType(*glob, VECMPI));
   PetscCall(ISCreateBlock(PETSC_COMM_SELF, bs, g->nown, g->in[GI_ID], PETSC_COPY_VALUES, &is));
-  PetscCall(VecScatterCreate(loc, NULL, glob, is, &sc));
-  PetscCall(VecScatterBegin(sc, loc, glob, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(VecScatterEnd(sc, loc, glob, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(PetscObjectSetName((PetscObject)glob, name));
-  PetscCall(VecView(glob, v));
+  PetscCall(VecScatterCreate(loc, NULL, *glob, is, &sc));
+  PetscCall(VecScatterBegin(sc, loc, *glob, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecScatterEnd(sc, loc, *glob, INSERT_VALUES, SCATTER_FORWARD));
   PetscCall(VecScatterDestroy(&sc));
   PetscCall(ISDestroy(&is));
-  PetscCall(VecDestroy(&glob));
   PetscCall(VecDestroy(&loc));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static PetscErrorCode WriteReal(GritSim sim, PetscViewer v, const char *name, PetscInt bs, const PetscReal *c0, const PetscReal *c1)
+{
+  Vec glob;
+  PetscFunctionBeginUser;
+  PetscCall(ById(sim, bs, c0, c1, &glob));
+  PetscCall(PetscObjectSetName((PetscObject)glob, name));
+  PetscCall(VecView(glob, v));
+  PetscCall(VecDestroy(&glob));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Integer tags are written as an IS (PETSc's integer datasets) in id order. */
 static PetscErrorCode WriteInt(GritSim sim, PetscViewer v, const char *name, const PetscInt *c)
 {
-  GritGrains *g = &sim->gr;
-  Vec         loc, glob;
-  IS          is, out;
-  VecScatter  sc;
-  PetscScalar *a;
+  GritGrains        *g = &sim->gr;
+  Vec                glob;
+  IS                 out;
+  PetscReal         *r;
   const PetscScalar *b;
-  PetscInt    n, *vals;
+  PetscInt           n, *vals;
   PetscFunctionBeginUser;
-  PetscCall(VecCreateSeq(PETSC_COMM_SELF, g->nown, &loc));
-  PetscCall(VecGetArray(loc, &a));
-  for (PetscInt i = 0; i < g->nown; i++) a[i] = (PetscScalar)c[i];
-  PetscCall(VecRestoreArray(loc, &a));
-  PetscCall(VecCreateMPI(sim->comm, PETSC_DECIDE, sim->par.N, &glob));
-  PetscCall(ISCreateGeneral(PETSC_COMM_SELF, g->nown, g->in[GI_ID], PETSC_COPY_VALUES, &is));
-  PetscCall(VecScatterCreate(loc, NULL, glob, is, &sc));
-  PetscCall(VecScatterBegin(sc, loc, glob, INSERT_VALUES, SCATTER_FORWARD));
-  PetscCall(VecScatterEnd(sc, loc, glob, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(PetscMalloc1(g->nown + 1, &r));
+  for (PetscInt i = 0; i < g->nown; i++) r[i] = (PetscReal)c[i];
+  PetscCall(ById(sim, 1, r, NULL, &glob));
+  PetscCall(PetscFree(r));
   PetscCall(VecGetLocalSize(glob, &n));
   PetscCall(PetscMalloc1(n, &vals));
   PetscCall(VecGetArrayRead(glob, &b));
@@ -131,10 +135,7 @@ static PetscErrorCode WriteInt(GritSim sim, PetscViewer v, const char *name, con
   PetscCall(PetscObjectSetName((PetscObject)out, name));
   PetscCall(ISView(out, v));
   PetscCall(ISDestroy(&out));
-  PetscCall(VecScatterDestroy(&sc));
-  PetscCall(ISDestroy(&is));
   PetscCall(VecDestroy(&glob));
-  PetscCall(VecDestroy(&loc));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
