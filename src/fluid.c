@@ -116,7 +116,7 @@ PetscErrorCode GritFluidDeposit(GritFluid *fl, const GritDomain *dom, const Grit
 {
   PetscScalar   ***a;
   PetscInt         gxs, gys, gxm, gym, xs, ys, xm, ym;
-  const PetscReal  hx = dom->hx, hy = dom->hy, h = par->h;
+  const PetscReal  hx = dom->hx, hy = dom->hy, ihx = 1 / hx, ihy = 1 / hy, h = par->h;
   const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *vx = g->re[GR_VPX], *vy = g->re[GR_VPY], *r = g->re[GR_R];
   PetscReal        tot[3] = {0, 0, 0};
   PetscFunctionBeginUser;
@@ -128,12 +128,12 @@ PetscErrorCode GritFluidDeposit(GritFluid *fl, const GritDomain *dom, const Grit
     PetscInt        i, j;
     PetscReal       tx, ty;
     const PetscReal S = PETSC_PI * r[p] * r[p], V = S * h;
-    Cell(x[p], y[p], 1 / hx, 1 / hy, dom->Mx, dom->My, &i, &j, &tx, &ty);
+    Cell(x[p], y[p], ihx, ihy, dom->Mx, dom->My, &i, &j, &tx, &ty);
     PetscCheck(i >= gxs && i + 1 < gxs + gxm && j >= gys && j + 1 < gys + gym, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Grain %" PetscInt_FMT " at (%g, %g) m is outside the ghosted grid of its rank", g->in[GI_ID][p], (double)x[p], (double)y[p]);
     {
       const PetscReal w[4]  = {(1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty};
       /* gradients of the weights: the rate of change of the deposited area is sum S v . grad s */
-      const PetscReal wx[4] = {-(1 - ty) / hx, (1 - ty) / hx, -ty / hx, ty / hx}, wy[4] = {-(1 - tx) / hy, -tx / hy, (1 - tx) / hy, tx / hy};
+      const PetscReal wx[4] = {-(1 - ty) * ihx, (1 - ty) * ihx, -ty * ihx, ty * ihx}, wy[4] = {-(1 - tx) * ihy, -tx * ihy, (1 - tx) * ihy, tx * ihy};
       const PetscInt  ii[4] = {i, i + 1, i, i + 1}, jj[4] = {j, j, j + 1, j + 1};
       for (PetscInt k = 0; k < 4; k++) {
         PetscScalar *n = a[jj[k]][ii[k]];
