@@ -10,9 +10,12 @@
  *   u    = sum s V_p v_p / sum s V_p       grain velocity (0 where no grain)
  *   c    = kappa/mu, kappa = a^2 (1-rs_c)^3 / (9 K rs_c^2), rs_c = clamp(rs, rs_min, rs_max)
  * Pressure (p above hydrostatic): div(c grad p) = div u, no flux on the edges.
+ * Compressible (finite bulk modulus K_T, -fluid_bulk_modulus): the full equation of
+ * model.md section 4 with PETSc TS, src/compress.c.
  * Force on grain p: -V_p grad p / rs_c  (+ fluid-plate drag, added mass). */
 #include "grit.h"
 #include "pressure.h"
+#include "compress.h"
 #include <petscviewerhdf5.h>
 
 PetscErrorCode GritPlateSetFromOptions(GritPlate *pl, MPI_Comm comm)
@@ -46,6 +49,7 @@ PetscErrorCode GritFluidSetFromOptions(GritFluid *fl, const GritParams *par, MPI
   fl->plate_drag     = PETSC_FALSE;
   fl->solve_every    = 1;
   fl->tau_frac       = 1.0;
+  fl->K_T            = PETSC_INFINITY;
   PetscOptionsBegin(comm, "fluid_", "Fluid model (Darcy)", "grit");
   PetscCall(PetscOptionsEList("-model", "Fluid model: none (dry, buoyancy only) or darcy (incompressible Darcy pressure)", "", models, 2, models[0], &model, NULL));
   PetscCall(PetscOptionsReal("-viscosity", "Dynamic viscosity mu (Pa s)", "", fl->mu, &fl->mu, NULL));
@@ -58,6 +62,19 @@ PetscErrorCode GritFluidSetFromOptions(GritFluid *fl, const GritParams *par, MPI
   PetscCall(PetscOptionsBool("-added_mass", "Fluid-coated grain mass m + rho_f phi V / rho_s (-)", "", fl->added_mass, &fl->added_mass, NULL));
   PetscCall(PetscOptionsBool("-plate_drag", "Fluid-plate friction 12 mu v_f / h per unit plate area (-)", "", fl->plate_drag, &fl->plate_drag, NULL));
   PetscCall(PetscOptionsInt("-solve_every", "Largest number of grain steps between pressure solves (-)", "", fl->solve_every, &fl->solve_every, NULL));
+  {
+    char      kbuf[64] = "inf";
+    PetscBool set, isinf;
+    PetscCall(PetscOptionsString("-bulk_modulus", "Fluid bulk modulus K_T = 1/beta_T (Pa): a number (ideal gas: the ambient pressure, 101325 for air) or inf (incompressible: Poisson solver, no TS)", "", kbuf, kbuf, sizeof(kbuf), &set));
+    PetscCall(PetscStrcasecmp(kbuf, "inf", &isinf));
+    if (!isinf) PetscCall(PetscStrcasecmp(kbuf, "infinity", &isinf));
+    if (isinf) fl->K_T = PETSC_INFINITY;
+    else {
+      char *end;
+      fl->K_T = strtod(kbuf, &end);
+      PetscCheck(end != kbuf && *end == 0, comm, PETSC_ERR_ARG_WRONG, "Option -fluid_bulk_modulus = %s is not a number: allowed a value > 0 in Pa or inf", kbuf);
+    }
+  }
   PetscCall(PetscOptionsReal("-solve_tau_fraction", "Solve at least every this fraction of the smallest drag relaxation time rho_m kappa rho_s / mu (-)", "", fl->tau_frac, &fl->tau_frac, NULL));
   PetscOptionsEnd();
   fl->on = (PetscBool)(model == 1);
@@ -68,6 +85,8 @@ PetscErrorCode GritFluidSetFromOptions(GritFluid *fl, const GritParams *par, MPI
   PetscCheck(fl->a_perm > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_permeability_radius = %g is out of range: allowed > 0 m", (double)fl->a_perm);
   PetscCheck(fl->solve_every >= 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_solve_every = %" PetscInt_FMT " is out of range: allowed >= 1", fl->solve_every);
   PetscCheck(fl->tau_frac > 0 && fl->tau_frac <= 2, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_solve_tau_fraction = %g is out of range: allowed (0, 2]", (double)fl->tau_frac);
+  PetscCheck(fl->K_T > 0 && !PetscIsNanReal(fl->K_T), comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_bulk_modulus = %g is out of range: allowed > 0 Pa or inf", (double)fl->K_T);
+  if (fl->K_T >= 1e300) fl->K_T = PETSC_INFINITY;
   PetscCheck(!fl->added_mass || par->rho_f > 0, comm, PETSC_ERR_ARG_INCOMP, "-fluid_added_mass needs -fluid_density > 0");
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -87,7 +106,8 @@ PetscErrorCode GritFluidSetUp(GritFluid *fl, const GritDomain *dom)
   PetscCall(VecDuplicate(fl->c, &fl->p));
   PetscCall(VecSet(fl->p, 0));
   PetscCall(PetscObjectSetName((PetscObject)fl->p, "pressure"));
-  PetscCall(GritPressureCreate(dom->da, dom->hx, dom->hy, &fl->P));
+  if (fl->K_T < PETSC_INFINITY) PetscCall(GritCompressCreate(fl->daf, dom->hx, dom->hy, fl->K_T, fl->rs_max, &fl->C));
+  else PetscCall(GritPressureCreate(dom->da, dom->hx, dom->hy, &fl->P));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -194,13 +214,26 @@ PetscErrorCode GritFluidDeposit(GritFluid *fl, const GritDomain *dom, const Grit
  * means of u) cannot see velocities alternating from node to node, so grains
  * arranged that way would fall without drag; the grain term sees them.
  * Then the pressure solve, and ghosted fields for the interpolation. */
-PetscErrorCode GritFluidSolve(GritFluid *fl, const GritDomain *dom)
+PetscErrorCode GritFluidSolve(GritFluid *fl, const GritDomain *dom, PetscReal t)
 {
   PetscScalar ***a, **f;
   PetscInt       xs, ys, xm, ym;
   const PetscInt Mx = dom->Mx, My = dom->My;
   PetscFunctionBeginUser;
   PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  if (fl->C) { /* compressible: advance the TS from the last solve to t */
+    PetscCall(PetscLogEventBegin(GritLog.pressure, 0, 0, 0, 0));
+    if (!fl->nsolves) {
+      PetscCall(GritCompressInitialize(fl->C, fl->Gloc, t, fl->p));
+      PetscCall(GritCompressFluidMass(fl->C, &fl->mass0));
+    } else PetscCall(GritCompressStep(fl->C, fl->Gloc, t, fl->p));
+    PetscCall(PetscLogEventEnd(GritLog.pressure, 0, 0, 0, 0));
+    PetscCall(GritCompressGetStats(fl->C, NULL, NULL, &fl->kspits));
+    fl->nsolves++;
+    PetscCall(VecStrideScatter(fl->p, GF_P, fl->G, INSERT_VALUES));
+    PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   PetscCall(VecStrideGather(fl->G, GF_C, fl->c, INSERT_VALUES));
   PetscCall(DMDAGetCorners(dom->da, &xs, &ys, NULL, &xm, &ym, NULL));
   PetscCall(DMDAVecGetArrayDOFRead(fl->daf, fl->Gloc, &a));
@@ -293,6 +326,17 @@ PetscErrorCode GritFluidForces(GritFluid *fl, const GritDomain *dom, const GritP
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode GritFluidMassDrift(GritFluid *fl, PetscReal *rel)
+{
+  PetscReal M;
+  PetscFunctionBeginUser;
+  *rel = 0;
+  if (!fl->on || !fl->C || !fl->nsolves) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(GritCompressFluidMass(fl->C, &M));
+  *rel = (M - fl->mass0) / fl->mass0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritFluidView(const GritFluid *fl, PetscViewer v)
 {
   PetscFunctionBeginUser;
@@ -300,9 +344,10 @@ PetscErrorCode GritFluidView(const GritFluid *fl, PetscViewer v)
     PetscCall(PetscViewerASCIIPrintf(v, "Fluid: none (buoyancy only)\n"));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
-  PetscCall(PetscViewerASCIIPrintf(v, "Fluid: incompressible Darcy, mu %g Pa s, Carman-Kozeny K %g, a %g m, rho_s clamped to [%g, %g], 3-D factor %g; pressure force %s, fluid-plate drag %s, added mass %s; solve at most every %" PetscInt_FMT " steps and every %g of the drag relaxation time\n", (double)fl->mu, (double)fl->K_cc,
+  PetscCall(PetscViewerASCIIPrintf(v, "Fluid: %s Darcy, mu %g Pa s, Carman-Kozeny K %g, a %g m, rho_s clamped to [%g, %g], 3-D factor %g; pressure force %s, fluid-plate drag %s, added mass %s; solve at most every %" PetscInt_FMT " steps and every %g of the drag relaxation time\n", fl->C ? "compressible" : "incompressible", (double)fl->mu, (double)fl->K_cc,
                                    (double)fl->a_perm, (double)fl->rs_min, (double)fl->rs_max, (double)fl->f3d, fl->pressure_force ? "on" : "off", fl->plate_drag ? "on" : "off", fl->added_mass ? "on" : "off", fl->solve_every, (double)fl->tau_frac));
-  PetscCall(GritPressureView(fl->P, v));
+  if (fl->C) PetscCall(GritCompressView(fl->C, v));
+  else PetscCall(GritPressureView(fl->P, v));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -359,7 +404,8 @@ PetscErrorCode GritFluidDestroy(GritFluid *fl)
 {
   PetscFunctionBeginUser;
   if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(GritPressureDestroy(&fl->P));
+  if (fl->P) PetscCall(GritPressureDestroy(&fl->P));
+  PetscCall(GritCompressDestroy(&fl->C));
   PetscCall(VecDestroy(&fl->c));
   PetscCall(VecDestroy(&fl->rhs));
   PetscCall(VecDestroy(&fl->p));

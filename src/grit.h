@@ -137,6 +137,7 @@ PetscErrorCode GritContactListBrute(const GritContact *, const GritGrains *, Pet
 /* Darcy fluid (-fluid_): grid fields, pressure, fluid forces on grains */
 enum { GF_RS, GF_C, GF_UX, GF_UY, GF_P, GF_PHI2, GF_DRS, GF_NF }; /* GF_DRS: d/dt of the deposited solid area (m^2/s) */
 struct _n_GritPressure;
+struct _n_GritCompress;
 typedef struct {
   PetscBool  on;             /* -fluid_model darcy */
   PetscReal  mu;             /* viscosity (Pa s) */
@@ -152,7 +153,10 @@ typedef struct {
   DM         daf;            /* box-stencil DMDA, GF_NF dof, same ownership as the pressure DMDA */
   Vec        G, Gloc;        /* node fields (global, ghosted local) */
   Vec        c, rhs, p;      /* on the pressure DMDA */
-  struct _n_GritPressure *P;
+  struct _n_GritPressure *P;  /* K_T = inf: incompressible Poisson solver (KSP) */
+  PetscReal  K_T;             /* fluid bulk modulus (Pa), PETSC_INFINITY: incompressible */
+  struct _n_GritCompress *C;  /* K_T finite: compressible pressure (TS); NULL otherwise */
+  PetscReal  mass0;           /* fluid mass sum A phi (1 + p/K) at the first solve (m^2) */
   PetscInt   nsolves, kspits;
   PetscReal  dep_grains[3], dep_grid[3]; /* last deposition: solid area, momentum (V v) summed over grains and over nodes */
 } GritFluid;
@@ -248,7 +252,8 @@ PetscErrorCode GritSimMaxOverlap(GritSim, PetscReal *);
 PetscErrorCode GritFluidSetFromOptions(GritFluid *, const GritParams *, MPI_Comm);
 PetscErrorCode GritFluidSetUp(GritFluid *, const GritDomain *);
 PetscErrorCode GritFluidDeposit(GritFluid *, const GritDomain *, const GritParams *, const GritGrains *);
-PetscErrorCode GritFluidSolve(GritFluid *, const GritDomain *);
+PetscErrorCode GritFluidSolve(GritFluid *, const GritDomain *, PetscReal t); /* pressure at time t */
+PetscErrorCode GritFluidMassDrift(GritFluid *, PetscReal *rel); /* compressible: relative change of the fluid mass since the first solve, 0 otherwise */
 PetscErrorCode GritFluidForces(GritFluid *, const GritDomain *, const GritParams *, GritGrains *);
 PetscErrorCode GritFluidView(const GritFluid *, PetscViewer);
 PetscErrorCode GritFluidWrite(GritFluid *, const GritDomain *, PetscViewer);

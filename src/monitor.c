@@ -33,8 +33,15 @@ PetscErrorCode GritMonitorStep(GritSim sim, PetscBool force)
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, nmm, 2, MPIU_INT, MPI_MIN, sim->comm));
   PetscCall(PetscTime(&now));
   {
-    char fl[128] = "";
+    char fl[192] = "";
     if (sim->fl.on) PetscCall(PetscSNPrintf(fl, sizeof(fl), "  pressure every %" PetscInt_FMT " steps (tau_min %.2e s), %" PetscInt_FMT " solves, %.1f its/solve", sim->fl.interval, (double)sim->fl.tau_min, sim->fl.nsolves, (double)sim->fl.kspits / PetscMax(1, sim->fl.nsolves)));
+    if (sim->fl.on && sim->fl.C) {
+      PetscReal drift;
+      size_t    len;
+      PetscCall(GritFluidMassDrift(&sim->fl, &drift));
+      PetscCall(PetscStrlen(fl, &len));
+      PetscCall(PetscSNPrintf(fl + len, sizeof(fl) - len, ", fluid mass drift %.2e", (double)drift));
+    }
     const PetscReal sps = (sim->step - mon->step0) / PetscMax(now - mon->wall0, 1e-9);
     const PetscReal left = sim->max_steps > 0 ? PetscMin((sim->t_final - sim->t) / sim->ct.dt, (PetscReal)(sim->max_steps - sim->step)) : (sim->t_final - sim->t) / sim->ct.dt;
     PetscCall(PetscPrintf(sim->comm, "grit: step %8" PetscInt_FMT " t %.6e s  %7.1f steps/s  ETA %9.1f s  KE %.4e J  max overlap %.3f %% d  grains/rank %" PetscInt_FMT "-%" PetscInt_FMT "  lists %" PetscInt_FMT "%s\n", sim->step, (double)sim->t, (double)sps,

@@ -207,7 +207,7 @@ PetscErrorCode GritSimRebuild(GritSim sim)
 
 /* All forces at the current positions and predicted velocities. */
 static PetscErrorCode ApplyDrag(GritSim);
-static PetscErrorCode Forces(GritSim sim)
+static PetscErrorCode Forces(GritSim sim, PetscReal t)
 {
   GritGrains *g = &sim->gr;
   PetscFunctionBeginUser;
@@ -217,7 +217,7 @@ static PetscErrorCode Forces(GritSim sim)
        went unstable in water/glycerol) */
     GritFluid *fl = &sim->fl;
     PetscCall(GritFluidDeposit(fl, &sim->dom, &sim->par, g));
-    PetscCall(GritFluidSolve(fl, &sim->dom));
+    PetscCall(GritFluidSolve(fl, &sim->dom, t));
     fl->interval   = PetscMax(1, PetscMin(fl->solve_every, (PetscInt)(fl->tau_frac * fl->tau_min / sim->ct.dt)));
     fl->next_solve = sim->step + fl->interval;
   }
@@ -307,7 +307,7 @@ PetscErrorCode GritSimPrime(GritSim sim)
     g->re[GR_VPY][i] = g->re[GR_VY][i];
   }
   PetscCall(GritSimRebuild(sim));
-  PetscCall(Forces(sim));
+  PetscCall(Forces(sim, sim->t));
   for (PetscInt i = 0; i < g->nown; i++) {
     g->re[GR_AX][i] = g->fx[i] * g->minv[i];
     g->re[GR_AY][i] = g->fy[i] * g->minv[i];
@@ -330,7 +330,7 @@ PetscErrorCode GritSimStep(GritSim sim)
   if (maxd2 > 0.25 * ct->skin * ct->skin) PetscCall(GritSimRebuild(sim));
   else PetscCall(GritDomainGhostsRefresh(&sim->dom, g));
   sim->par.floor_y = sim->par.floor_v * (sim->t + dt); /* forces at t + dt */
-  PetscCall(Forces(sim));
+  PetscCall(Forces(sim, sim->t + dt));
   PetscCall(PetscLogEventBegin(GritLog.integrate, 0, 0, 0, 0));
   PetscCall(FinalKick(sim));
   PetscCall(PetscLogEventEnd(GritLog.integrate, 0, 0, 0, 0));

@@ -37,5 +37,10 @@ add_test(NAME poisson_2ranks_2x1 COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -
 add_test(NAME poisson_2ranks_1x2 COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -n 2 $<TARGET_FILE:test_poisson> -poisson_px 1 -poisson_py 2)
 # ---- end pressure solver ----
 
+# ---- compressible pressure (GritCompress, src/compress.c; docs/compressible.md) ----
+grit_test(test_compress)
+add_test(NAME compress_1rank COMMAND test_compress)
+add_test(NAME compress_2ranks COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -n 2 $<TARGET_FILE:test_compress>)
+
 get_property(grit_tests DIRECTORY PROPERTY TESTS)
 set_tests_properties(${grit_tests} PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1" TIMEOUT 600)

@@ -1,0 +1,462 @@
+/* Compressible Darcy pressure with PETSc TS: see compress.h for the equations and the
+ * discretisation, docs/compressible.md for the verification and the choice of defaults. */
+#include "grit.h"
+#include "compress.h"
+
+struct _n_GritCompress {
+  MPI_Comm  comm;
+  DM        da;  /* STAR, 1 dof, the layout of daf: the TS/SNES DM */
+  DM        daf; /* fields DMDA (borrowed) */
+  PetscInt  Mx, My;
+  PetscReal hx, hy;
+  PetscReal K;      /* bulk modulus (Pa) */
+  PetscReal rs_max; /* phi = 1 - min(rs, rs_max) */
+  TS        ts;
+  Vec       s;          /* state w = phi (1 + p/K) - phi_ref: the fluid mass less a fixed reference */
+  Vec       ref;        /* ghosted local phi_ref, the porosity at initialisation (fixed in time) */
+  Vec       area;       /* control areas A_i (m^2) */
+  Vec       Fold, Fnew; /* ghosted fields at t_old, t_new (local Vecs of daf) */
+  PetscReal t_old, t_new;
+  PetscBool initialized;
+  PetscInt  nsteps;
+  PetscReal mass_ref;  /* sum_i A_i phi_ref,i (m^2) */
+  PetscReal mass_rtol; /* Newton stops once a step's mass error is below this fraction of the mass */
+  PetscBool user_atol; /* -compress_snes_atol given: it wins */
+};
+
+static PetscLogEvent GC_Step;
+
+static inline PetscReal EdgeFactor(PetscInt i, PetscInt M) { return (i == 0 || i == M - 1) ? 0.5 : 1.0; }
+
+/* fields at one node, interpolated in time with weight al of the new ones */
+typedef struct {
+  PetscReal phi, ux, uy, c;
+} Node;
+
+static inline Node NodeAt(const PetscScalar *o, const PetscScalar *n, PetscReal al, PetscReal rsmax)
+{
+  Node            f;
+  const PetscReal rs = (1 - al) * PetscRealPart(o[GF_RS]) + al * PetscRealPart(n[GF_RS]);
+  f.phi = 1 - PetscMin(rs, rsmax);
+  f.ux  = (1 - al) * PetscRealPart(o[GF_UX]) + al * PetscRealPart(n[GF_UX]);
+  f.uy  = (1 - al) * PetscRealPart(o[GF_UY]) + al * PetscRealPart(n[GF_UY]);
+  f.c   = (1 - al) * PetscRealPart(o[GF_C]) + al * PetscRealPart(n[GF_C]);
+  return f;
+}
+
+static inline PetscReal Weight(const GritCompress C, PetscReal t)
+{
+  const PetscReal span = C->t_new - C->t_old;
+  PetscReal       al;
+  if (!(span > 0)) return 1;
+  al = (t - C->t_old) / span;
+  return al < 0 ? 0 : (al > 1 ? 1 : al);
+}
+
+/* outward flux from node a to node b through a face of length l, nodes h apart, and its
+ * derivatives: una, unb are the grain velocities along the outward normal */
+static inline void Flux(PetscReal wa, PetscReal wb, PetscReal ra, PetscReal rb, const Node *a, const Node *b, PetscReal una, PetscReal unb, PetscReal K, PetscReal l, PetscReal h, PetscReal *F, PetscReal *dFa, PetscReal *dFb)
+{
+  /* s = w + phi_ref, q = v - 1 = p/K = (w + phi_ref - phi)/phi: no cancellation where phi = phi_ref */
+  const PetscReal cf = 2 * a->c * b->c / (a->c + b->c), T = K * cf * l / h;
+  const PetscReal qa = (wa + (ra - a->phi)) / a->phi, qb = (wb + (rb - b->phi)) / b->phi;
+  *F   = 0.5 * l * ((wa + ra) * una + (wb + rb) * unb) - 0.5 * T * (qb - qa) * (2 + qa + qb);
+  *dFa = 0.5 * l * una + T * (1 + qa) / a->phi;
+  *dFb = 0.5 * l * unb - T * (1 + qb) / b->phi;
+}
+
+static PetscErrorCode IFunctionLocal(DMDALocalInfo *info, PetscReal t, void *xx, void *xxdot, void *ff, void *ctx)
+{
+  GritCompress        C = (GritCompress)ctx;
+  PetscScalar       **x = (PetscScalar **)xx, **xdot = (PetscScalar **)xxdot, **f = (PetscScalar **)ff;
+  const PetscScalar ***o, ***n, **rf;
+  const PetscReal     al = Weight(C, t), hx = C->hx, hy = C->hy, K = C->K, rsm = C->rs_max;
+  const PetscInt      Mx = info->mx, My = info->my;
+  PetscFunctionBeginUser;
+  PetscCall(DMDAVecGetArrayRead(C->da, C->ref, &rf));
+  PetscCall(DMDAVecGetArrayDOFRead(C->daf, C->Fold, &o));
+  PetscCall(DMDAVecGetArrayDOFRead(C->daf, C->Fnew, &n));
+  for (PetscInt j = info->ys; j < info->ys + info->ym; j++)
+    for (PetscInt i = info->xs; i < info->xs + info->xm; i++) {
+      const Node      a  = NodeAt(o[j][i], n[j][i], al, rsm);
+      const PetscReal lx = hy * EdgeFactor(j, My), ly = hx * EdgeFactor(i, Mx); /* lengths of the x- and y-faces */
+      const PetscReal sa = PetscRealPart(x[j][i]), ra = PetscRealPart(rf[j][i]);
+      PetscReal       r  = hx * hy * EdgeFactor(i, Mx) * EdgeFactor(j, My) * PetscRealPart(xdot[j][i]), F, d1, d2;
+      if (i < Mx - 1) {
+        const Node b = NodeAt(o[j][i + 1], n[j][i + 1], al, rsm);
+        Flux(sa, PetscRealPart(x[j][i + 1]), ra, PetscRealPart(rf[j][i + 1]), &a, &b, a.ux, b.ux, K, lx, hx, &F, &d1, &d2);
+        r += F;
+      }
+      if (i > 0) {
+        const Node b = NodeAt(o[j][i - 1], n[j][i - 1], al, rsm);
+        Flux(sa, PetscRealPart(x[j][i - 1]), ra, PetscRealPart(rf[j][i - 1]), &a, &b, -a.ux, -b.ux, K, lx, hx, &F, &d1, &d2);
+        r += F;
+      }
+      if (j < My - 1) {
+        const Node b = NodeAt(o[j + 1][i], n[j + 1][i], al, rsm);
+        Flux(sa, PetscRealPart(x[j + 1][i]), ra, PetscRealPart(rf[j + 1][i]), &a, &b, a.uy, b.uy, K, ly, hy, &F, &d1, &d2);
+        r += F;
+      }
+      if (j > 0) {
+        const Node b = NodeAt(o[j - 1][i], n[j - 1][i], al, rsm);
+        Flux(sa, PetscRealPart(x[j - 1][i]), ra, PetscRealPart(rf[j - 1][i]), &a, &b, -a.uy, -b.uy, K, ly, hy, &F, &d1, &d2);
+        r += F;
+      }
+      f[j][i] = r;
+    }
+  PetscCall(DMDAVecRestoreArrayDOFRead(C->daf, C->Fold, &o));
+  PetscCall(DMDAVecRestoreArrayDOFRead(C->daf, C->Fnew, &n));
+  PetscCall(DMDAVecRestoreArrayRead(C->da, C->ref, &rf));
+  PetscCall(PetscLogFlops(60.0 * info->xm * info->ym));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode IJacobianLocal(DMDALocalInfo *info, PetscReal t, void *xx, void *xxdot, PetscReal shift, Mat J, Mat Jp, void *ctx)
+{
+  GritCompress        C = (GritCompress)ctx;
+  PetscScalar       **x = (PetscScalar **)xx;
+  const PetscScalar ***o, ***n, **rf;
+  const PetscReal     al = Weight(C, t), hx = C->hx, hy = C->hy, K = C->K, rsm = C->rs_max;
+  const PetscInt      Mx = info->mx, My = info->my;
+  PetscFunctionBeginUser;
+  (void)xxdot;
+  PetscCall(DMDAVecGetArrayRead(C->da, C->ref, &rf));
+  PetscCall(DMDAVecGetArrayDOFRead(C->daf, C->Fold, &o));
+  PetscCall(DMDAVecGetArrayDOFRead(C->daf, C->Fnew, &n));
+  for (PetscInt j = info->ys; j < info->ys + info->ym; j++)
+    for (PetscInt i = info->xs; i < info->xs + info->xm; i++) {
+      const Node      a  = NodeAt(o[j][i], n[j][i], al, rsm);
+      const PetscReal lx = hy * EdgeFactor(j, My), ly = hx * EdgeFactor(i, Mx);
+      const PetscReal sa = PetscRealPart(x[j][i]), ra = PetscRealPart(rf[j][i]);
+      MatStencil      row = {0}, col[5] = {{0}};
+      PetscScalar     v[5];
+      PetscInt        nc = 1;
+      PetscReal       F, d1, d2;
+      row.i = col[0].i = i;
+      row.j = col[0].j = j;
+      v[0]             = shift * hx * hy * EdgeFactor(i, Mx) * EdgeFactor(j, My);
+#define NEIGHBOUR(ii, jj, ua, ub, l, h) \
+  do { \
+    const Node b = NodeAt(o[jj][ii], n[jj][ii], al, rsm); \
+    Flux(sa, PetscRealPart(x[jj][ii]), ra, PetscRealPart(rf[jj][ii]), &a, &b, ua, ub, K, l, h, &F, &d1, &d2); \
+    v[0] += d1; \
+    col[nc].i = ii; \
+    col[nc].j = jj; \
+    v[nc++]   = d2; \
+  } while (0)
+      if (i < Mx - 1) NEIGHBOUR(i + 1, j, a.ux, b.ux, lx, hx);
+      if (i > 0) NEIGHBOUR(i - 1, j, -a.ux, -b.ux, lx, hx);
+      if (j < My - 1) NEIGHBOUR(i, j + 1, a.uy, b.uy, ly, hy);
+      if (j > 0) NEIGHBOUR(i, j - 1, -a.uy, -b.uy, ly, hy);
+#undef NEIGHBOUR
+      PetscCall(MatSetValuesStencil(Jp, 1, &row, nc, col, v, INSERT_VALUES));
+    }
+  PetscCall(DMDAVecRestoreArrayDOFRead(C->daf, C->Fold, &o));
+  PetscCall(DMDAVecRestoreArrayDOFRead(C->daf, C->Fnew, &n));
+  PetscCall(DMDAVecRestoreArrayRead(C->da, C->ref, &rf));
+  PetscCall(MatAssemblyBegin(Jp, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(Jp, MAT_FINAL_ASSEMBLY));
+  if (J != Jp) {
+    PetscCall(MatAssemblyBegin(J, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatAssemblyEnd(J, MAT_FINAL_ASSEMBLY));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCompressCreate(DM daf, PetscReal hx, PetscReal hy, PetscReal K, PetscReal rs_max, GritCompress *Cout)
+{
+  GritCompress    C;
+  const PetscInt *lx, *ly;
+  PetscInt        px, py, dof, sw;
+  DMDAStencilType st;
+  TSAdapt         adapt;
+  SNES            snes;
+  KSP             ksp;
+  PC              pc;
+  PetscBool       isark;
+  static PetscBool registered = PETSC_FALSE;
+  PetscFunctionBeginUser;
+  if (!registered) {
+    PetscClassId id;
+    PetscCall(PetscClassIdRegister("GritCompress", &id));
+    PetscCall(PetscLogEventRegister("GritCStep", id, &GC_Step));
+    registered = PETSC_TRUE;
+  }
+  PetscCall(PetscNew(&C));
+  PetscCall(PetscObjectGetComm((PetscObject)daf, &C->comm));
+  PetscCheck(K > 0 && K < PETSC_INFINITY, C->comm, PETSC_ERR_ARG_OUTOFRANGE, "Bulk modulus K_T = %g Pa (-fluid_bulk_modulus) is out of range for the compressible solver: allowed (0, inf)", (double)K);
+  PetscCheck(rs_max > 0 && rs_max < 1, C->comm, PETSC_ERR_ARG_OUTOFRANGE, "Solid fraction cap %g is out of range: allowed (0, 1)", (double)rs_max);
+  C->daf    = daf;
+  C->hx     = hx;
+  C->hy     = hy;
+  C->K      = K;
+  C->rs_max = rs_max;
+  PetscCall(DMDAGetInfo(daf, NULL, &C->Mx, &C->My, NULL, &px, &py, NULL, &dof, &sw, NULL, NULL, NULL, &st));
+  PetscCheck(dof == GF_NF && sw >= 1 && st == DMDA_STENCIL_BOX, C->comm, PETSC_ERR_ARG_WRONG, "GritCompress needs the fluid fields DMDA (%d dof, box stencil of width >= 1)", (int)GF_NF);
+  PetscCall(DMDAGetOwnershipRanges(daf, &lx, &ly, NULL));
+  PetscCall(DMDACreate2d(C->comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_STAR, C->Mx, C->My, px, py, 1, 1, lx, ly, &C->da));
+  PetscCall(DMSetUp(C->da));
+  PetscCall(DMCreateGlobalVector(C->da, &C->s));
+  PetscCall(PetscObjectSetName((PetscObject)C->s, "fluid_mass_density"));
+  PetscCall(VecDuplicate(C->s, &C->area));
+  {
+    PetscScalar **A;
+    PetscInt      xs, ys, xm, ym;
+    PetscCall(DMDAGetCorners(C->da, &xs, &ys, NULL, &xm, &ym, NULL));
+    PetscCall(DMDAVecGetArray(C->da, C->area, &A));
+    for (PetscInt j = ys; j < ys + ym; j++)
+      for (PetscInt i = xs; i < xs + xm; i++) A[j][i] = hx * hy * EdgeFactor(i, C->Mx) * EdgeFactor(j, C->My);
+    PetscCall(DMDAVecRestoreArray(C->da, C->area, &A));
+  }
+  PetscCall(DMCreateLocalVector(C->da, &C->ref));
+  PetscCall(DMCreateLocalVector(daf, &C->Fold));
+  PetscCall(VecDuplicate(C->Fold, &C->Fnew));
+
+  PetscCall(TSCreate(C->comm, &C->ts));
+  PetscCall(TSSetOptionsPrefix(C->ts, "compress_"));
+  PetscCall(TSSetDM(C->ts, C->da));
+  PetscCall(TSSetProblemType(C->ts, TS_NONLINEAR));
+  PetscCall(TSSetEquationType(C->ts, TS_EQ_IMPLICIT));
+  PetscCall(TSSetType(C->ts, TSBDF)); /* L-stable (docs/compressible.md, stability study) */
+  PetscCall(TSBDFSetOrder(C->ts, 2));
+  PetscCall(DMDATSSetIFunctionLocal(C->da, INSERT_VALUES, IFunctionLocal, C));
+  PetscCall(DMDATSSetIJacobianLocal(C->da, IJacobianLocal, C));
+  PetscCall(TSSetExactFinalTime(C->ts, TS_EXACTFINALTIME_MATCHSTEP));
+  PetscCall(TSSetMaxTime(C->ts, 1e30)); /* stepped by the coupling, one TSStep per fluid step (TSStep wants a finite bound) */
+  PetscCall(TSSetMaxSNESFailures(C->ts, 1));
+  PetscCall(TSSetErrorIfStepFails(C->ts, PETSC_FALSE)); /* we diagnose it ourselves */
+  PetscCall(TSGetAdapt(C->ts, &adapt));
+  PetscCall(TSAdaptSetType(adapt, TSADAPTNONE)); /* the fluid step is set by the coupling */
+  PetscCall(TSGetSNES(C->ts, &snes));
+  PetscCall(SNESGetKSP(snes, &ksp));
+  PetscCall(KSPSetType(ksp, KSPGMRES));
+  PetscCall(KSPGetPC(ksp, &pc));
+  PetscCall(PCSetType(pc, PCGAMG));
+  PetscCall(SNESSetTolerances(snes, PETSC_DEFAULT, 1e-8, PETSC_DEFAULT, 20, PETSC_DEFAULT));
+  { /* the problem is mildly nonlinear (p/K_T): full Newton steps, no line search */
+    SNESLineSearch ls;
+    PetscCall(SNESGetLineSearch(snes, &ls));
+    PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
+  }
+  C->mass_rtol = 1e-11;
+  PetscOptionsBegin(C->comm, "compress_", "Compressible pressure (TS; also every -compress_ts_, -compress_snes_, -compress_ksp_, -compress_pc_ option)", "grit");
+  PetscCall(PetscOptionsReal("-mass_rtol", "Newton stops when a step's fluid-mass error bound dt sqrt(N) |F|_2 is below this fraction of the fluid mass (-)", "", C->mass_rtol, &C->mass_rtol, NULL));
+  PetscOptionsEnd();
+  PetscCheck(C->mass_rtol > 0 && C->mass_rtol < 1, C->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -compress_mass_rtol = %g is out of range: allowed (0, 1)", (double)C->mass_rtol);
+  PetscCall(PetscOptionsHasName(NULL, "compress_", "-snes_atol", &C->user_atol));
+  PetscCall(TSSetFromOptions(C->ts));
+  PetscCall(PetscObjectTypeCompare((PetscObject)C->ts, TSARKIMEX, &isark));
+  if (isark) PetscCall(TSARKIMEXSetFullyImplicit(C->ts, PETSC_TRUE)); /* no explicit part */
+  *Cout = C;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* p = K (s/phi - 1) with the fields at t_new */
+static PetscErrorCode StateToPressure(GritCompress C, Vec p)
+{
+  const PetscScalar ***F, **s, **rf;
+  PetscScalar       **pa;
+  PetscInt            xs, ys, xm, ym;
+  PetscFunctionBeginUser;
+  PetscCall(DMDAGetCorners(C->da, &xs, &ys, NULL, &xm, &ym, NULL));
+  PetscCall(DMDAVecGetArrayDOFRead(C->daf, C->Fnew, &F));
+  PetscCall(DMDAVecGetArrayRead(C->da, C->s, &s));
+  PetscCall(DMDAVecGetArrayRead(C->da, C->ref, &rf));
+  PetscCall(DMDAVecGetArray(C->da, p, &pa));
+  for (PetscInt j = ys; j < ys + ym; j++)
+    for (PetscInt i = xs; i < xs + xm; i++) {
+      const PetscReal phi = 1 - PetscMin(PetscRealPart(F[j][i][GF_RS]), C->rs_max);
+      pa[j][i]            = C->K * (PetscRealPart(s[j][i]) + (PetscRealPart(rf[j][i]) - phi)) / phi;
+    }
+  PetscCall(DMDAVecRestoreArray(C->da, p, &pa));
+  PetscCall(DMDAVecRestoreArrayRead(C->da, C->ref, &rf));
+  PetscCall(DMDAVecRestoreArrayRead(C->da, C->s, &s));
+  PetscCall(DMDAVecRestoreArrayDOFRead(C->daf, C->Fnew, &F));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCompressInitialize(GritCompress C, Vec Floc, PetscReal t, Vec p)
+{
+  const PetscScalar ***F, **pa;
+  PetscScalar       **s, **r, mref;
+  PetscInt            xs, ys, xm, ym;
+  Vec                 g;
+  PetscFunctionBeginUser;
+  PetscCall(DMGetGlobalVector(C->da, &g));
+  PetscCall(VecCopy(Floc, C->Fnew));
+  PetscCall(VecCopy(Floc, C->Fold));
+  C->t_old = C->t_new = t;
+  PetscCall(DMDAGetCorners(C->da, &xs, &ys, NULL, &xm, &ym, NULL));
+  PetscCall(DMDAVecGetArrayDOFRead(C->daf, C->Fnew, &F));
+  PetscCall(DMDAVecGetArrayRead(C->da, p, &pa));
+  PetscCall(DMDAVecGetArray(C->da, C->s, &s));
+  PetscCall(DMDAVecGetArray(C->da, g, &r));
+  for (PetscInt j = ys; j < ys + ym; j++)
+    for (PetscInt i = xs; i < xs + xm; i++) {
+      const PetscReal phi = 1 - PetscMin(PetscRealPart(F[j][i][GF_RS]), C->rs_max);
+      PetscCheck(PetscRealPart(pa[j][i]) > -C->K, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Initial pressure %g Pa at node (%" PetscInt_FMT ", %" PetscInt_FMT ") is out of range: allowed > -K_T = %g Pa (absolute pressure > 0)", (double)PetscRealPart(pa[j][i]), i, j, (double)-C->K);
+      r[j][i] = phi;
+      s[j][i] = phi * PetscRealPart(pa[j][i]) / C->K;
+    }
+  PetscCall(DMDAVecRestoreArray(C->da, g, &r));
+  PetscCall(DMDAVecRestoreArray(C->da, C->s, &s));
+  PetscCall(VecDot(g, C->area, &mref));
+  C->mass_ref = PetscRealPart(mref);
+  PetscCall(DMGlobalToLocal(C->da, g, INSERT_VALUES, C->ref));
+  PetscCall(DMRestoreGlobalVector(C->da, &g));
+  PetscCall(DMDAVecRestoreArrayRead(C->da, p, &pa));
+  PetscCall(DMDAVecRestoreArrayDOFRead(C->daf, C->Fnew, &F));
+  PetscCall(TSSetTime(C->ts, t));
+  PetscCall(TSSetStepNumber(C->ts, 0));
+  PetscCall(TSSetSolution(C->ts, C->s));
+  PetscCall(TSRestartStep(C->ts));
+  C->initialized = PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCompressStep(GritCompress C, Vec Floc, PetscReal t, Vec p)
+{
+  Vec             tmp;
+  PetscReal       dt;
+  TSConvergedReason reason;
+  PetscFunctionBeginUser;
+  PetscCheck(C->initialized, C->comm, PETSC_ERR_ORDER, "GritCompressInitialize() must come before GritCompressStep()");
+  tmp     = C->Fold;
+  C->Fold = C->Fnew;
+  C->Fnew = tmp;
+  PetscCall(VecCopy(Floc, C->Fnew));
+  C->t_old = C->t_new;
+  C->t_new = t;
+  dt       = t - C->t_old;
+  if (dt > 0) {
+    PetscCall(PetscLogEventBegin(GC_Step, 0, 0, 0, 0));
+    if (!C->user_atol) { /* an absolute Newton tolerance in terms of fluid mass: a relative one alone
+                            can ask for less than round-off when the step changes little */
+      SNES      snes;
+      PetscReal M;
+      PetscInt  N;
+      PetscCall(TSGetSNES(C->ts, &snes));
+      PetscCall(GritCompressFluidMass(C, &M));
+      PetscCall(VecGetSize(C->s, &N));
+      PetscCall(SNESSetTolerances(snes, C->mass_rtol * M / (dt * PetscSqrtReal((PetscReal)N)), PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
+    }
+    PetscCall(TSSetTime(C->ts, C->t_old));
+    PetscCall(TSSetTimeStep(C->ts, dt));
+    PetscCall(TSStep(C->ts));
+    PetscCall(PetscLogEventEnd(GC_Step, 0, 0, 0, 0));
+    PetscCall(TSGetConvergedReason(C->ts, &reason));
+    if (reason < 0) {
+      SNES                snes;
+      KSP                 ksp;
+      SNESConvergedReason sr;
+      KSPConvergedReason  kr;
+      PetscInt            its;
+      PetscReal           fnorm;
+      PetscCall(TSGetSNES(C->ts, &snes));
+      PetscCall(SNESGetKSP(snes, &ksp));
+      PetscCall(SNESGetConvergedReason(snes, &sr));
+      PetscCall(SNESGetIterationNumber(snes, &its));
+      PetscCall(SNESGetFunctionNorm(snes, &fnorm));
+      PetscCall(KSPGetConvergedReason(ksp, &kr));
+      SETERRQ(C->comm, PETSC_ERR_NOT_CONVERGED,
+              "Compressible pressure step from t = %.9g s to %.9g s (fluid step %g s) failed: TS %s, SNES %s after %" PetscInt_FMT " Newton iterations (|F| = %g), last KSP %s. Try a shorter fluid step (-fluid_solve_every), an L-stable scheme (-compress_ts_type bdf), or a stronger linear solver (-compress_ksp_max_it, -compress_pc_type)",
+              (double)C->t_old, (double)t, (double)dt, TSConvergedReasons[reason], SNESConvergedReasons[sr], its, (double)fnorm, KSPConvergedReasons[kr]);
+    }
+    PetscCall(TSSetTime(C->ts, t)); /* exactly the grains' time */
+    C->nsteps++;
+  }
+  PetscCall(StateToPressure(C, p));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCompressSetFields(GritCompress C, Vec Fold, PetscReal t_old, Vec Fnew, PetscReal t_new)
+{
+  PetscFunctionBeginUser;
+  PetscCall(VecCopy(Fold, C->Fold));
+  PetscCall(VecCopy(Fnew, C->Fnew));
+  C->t_old = t_old;
+  C->t_new = t_new;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCompressFluidMass(GritCompress C, PetscReal *M)
+{
+  PetscScalar m;
+  PetscFunctionBeginUser;
+  PetscCall(VecDot(C->s, C->area, &m));
+  *M = PetscRealPart(m) + C->mass_ref;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCompressGetStats(GritCompress C, PetscInt *steps, PetscInt *snes_its, PetscInt *ksp_its)
+{
+  PetscFunctionBeginUser;
+  if (steps) *steps = C->nsteps;
+  if (snes_its) PetscCall(TSGetSNESIterations(C->ts, snes_its));
+  if (ksp_its) PetscCall(TSGetKSPIterations(C->ts, ksp_its));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCompressGetTS(GritCompress C, TS *ts)
+{
+  PetscFunctionBeginUser;
+  *ts = C->ts;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCompressGetState(GritCompress C, Vec *w, Vec *ref)
+{
+  PetscFunctionBeginUser;
+  if (w) *w = C->s;
+  if (ref) *ref = C->ref;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCompressResetHistory(GritCompress C)
+{
+  PetscFunctionBeginUser;
+  PetscCall(TSRestartStep(C->ts));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCompressView(GritCompress C, PetscViewer v)
+{
+  TSType    type;
+  SNES      snes;
+  SNESType  stype;
+  KSP       ksp;
+  KSPType   ktype;
+  PC        pc;
+  PCType    ptype;
+  PetscReal theta = 0;
+  PetscBool isth;
+  PetscFunctionBeginUser;
+  PetscCall(TSGetType(C->ts, &type));
+  PetscCall(TSGetSNES(C->ts, &snes));
+  PetscCall(SNESGetType(snes, &stype));
+  PetscCall(SNESGetKSP(snes, &ksp));
+  PetscCall(KSPGetType(ksp, &ktype));
+  PetscCall(KSPGetPC(ksp, &pc));
+  PetscCall(PCGetType(pc, &ptype));
+  PetscCall(PetscObjectTypeCompareAny((PetscObject)C->ts, &isth, TSTHETA, TSCN, TSBEULER, ""));
+  if (isth) PetscCall(TSThetaGetTheta(C->ts, &theta));
+  PetscCall(PetscViewerASCIIPrintf(v, "compressible pressure: K_T = %g Pa, TS %s", (double)C->K, type));
+  if (isth) PetscCall(PetscViewerASCIIPrintf(v, " (theta %g)", (double)theta));
+  PetscCall(PetscViewerASCIIPrintf(v, ", SNES %s, KSP %s + PC %s (prefix -compress_); state phi (1 + p/K_T) - phi_ref, conservative FV, harmonic face c\n", stype, ktype, ptype));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCompressDestroy(GritCompress *C)
+{
+  PetscFunctionBeginUser;
+  if (!*C) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(TSDestroy(&(*C)->ts));
+  PetscCall(VecDestroy(&(*C)->s));
+  PetscCall(VecDestroy(&(*C)->area));
+  PetscCall(VecDestroy(&(*C)->ref));
+  PetscCall(VecDestroy(&(*C)->Fold));
+  PetscCall(VecDestroy(&(*C)->Fnew));
+  PetscCall(DMDestroy(&(*C)->da));
+  PetscCall(PetscFree(*C));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
