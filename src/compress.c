@@ -232,7 +232,11 @@ PetscErrorCode GritCompressCreate(DM daf, PetscReal hx, PetscReal hy, PetscReal 
   PetscCall(KSPSetType(ksp, KSPGMRES));
   PetscCall(KSPGetPC(ksp, &pc));
   PetscCall(PCSetType(pc, PCGAMG));
-  PetscCall(SNESSetTolerances(snes, PETSC_DEFAULT, 1e-8, PETSC_DEFAULT, 20, PETSC_DEFAULT));
+  /* Newton to a 1e-4 residual reduction (one iteration after the BDF predictor, typically),
+     the preconditioner rebuilt every 5 Newton iterations across time steps: docs/compressible.md */
+  PetscCall(SNESSetTolerances(snes, PETSC_DEFAULT, 1e-4, PETSC_DEFAULT, 20, PETSC_DEFAULT));
+  PetscCall(SNESSetLagPreconditioner(snes, 5));
+  PetscCall(SNESSetLagPreconditionerPersists(snes, PETSC_TRUE));
   { /* the problem is mildly nonlinear (p/K_T): full Newton steps, no line search */
     SNESLineSearch ls;
     PetscCall(SNESGetLineSearch(snes, &ls));

@@ -11,6 +11,7 @@ Cases
              count conserved (grit aborts on any loss), bit-identical to 1 rank
   roundtrip  snapshot -> -init_type file -> snapshot: identical content
   packing    settled packing fraction inside its derived range
+  fluid_parallel / compressible  Darcy coupling (Poisson / TS) on 1 and 2 ranks
   badoptions bad input fails with a message naming the option, exit != 0,
              and leaves an existing output directory untouched
 """
@@ -98,19 +99,13 @@ def case_migration(args):
         compare_runs(f"{base}/r1", d, f"migration {n} ranks {px}x{py}")
 
 
-def case_fluid_parallel(args):
-    """Darcy coupling on 1, 2 (2x1, 1x2) ranks: the deposition sums over ranks in a
-    different order and the solver iterates differently, so results agree to the
-    solver tolerance, not bit for bit. With rtol 1e-10 each solve's error is
-    ~1e-10 of the pressure range (the bound: 1e-8, leaving 100x for the
-    conditioning); the solid fraction differs only by round-off of the sums (4 terms
-    of O(1): 1e-12); positions move by the force error over 400 steps, far below
-    1e-9 d."""
-    base = os.path.join(args.workdir, "fluid_parallel")
+def fluid_parallel(args, name, extra, bounds):
+    """Run the Darcy-coupled SCENE on 1 and 2 (2x1, 1x2) ranks; return the 1-rank log."""
+    base = os.path.join(args.workdir, name)
     shutil.rmtree(base, ignore_errors=True)
     opts = SCENE + ["-fluid_model", "darcy", "-fluid_viscosity", "1.82e-5", "-grain_density", "1050",
-                    "-pressure_ksp_rtol", "1e-10", "-dem_t_final", "1", "-dem_max_steps", "400", "-out_every", "100"]
-    run(args, 1, opts + ["-out_dir", f"{base}/r1"])
+                    "-dem_t_final", "1", "-dem_max_steps", "400", "-out_every", "100"] + extra
+    p1 = run(args, 1, opts + ["-out_dir", f"{base}/r1", "-grit_monitor", "-grit_monitor_every", "100"])
     for n, px, py in ((2, 2, 1), (2, 1, 2)):
         d = f"{base}/r{n}_{px}x{py}"
         run(args, n, opts + ["-out_dir", d, "-da_processors_x", str(px), "-da_processors_y", str(py)])
@@ -125,8 +120,38 @@ def case_fluid_parallel(args):
                 worst["pressure/range"] = max(worst.get("pressure/range", 0), float(np.max(np.abs(Pa - Pb))) / rng)
                 Sa, Sb = A["fields/solid_fraction"][()], B["fields/solid_fraction"][()]
                 worst["solid_fraction"] = max(worst.get("solid_fraction", 0), float(np.max(np.abs(Sa - Sb))))
-        print(f"fluid {n} ranks {px}x{py}: max differences to 1 rank: " + ", ".join(f"{k} {v:.2e}" for k, v in worst.items()))
-        assert worst["position/d"] < 1e-9 and worst["pressure/range"] < 1e-8 and worst["solid_fraction"] < 1e-12, worst
+        print(f"{name} {n} ranks {px}x{py}: max differences to 1 rank: " + ", ".join(f"{k} {v:.2e}" for k, v in worst.items()))
+        assert all(worst[k] < bounds[k] for k in bounds), (worst, bounds)
+    return p1.stdout
+
+
+def case_fluid_parallel(args):
+    """Darcy coupling on 1, 2 (2x1, 1x2) ranks: the deposition sums over ranks in a
+    different order and the solver iterates differently, so results agree to the
+    solver tolerance, not bit for bit. With rtol 1e-10 each solve's error is
+    ~1e-10 of the pressure range (the bound: 1e-8, leaving 100x for the
+    conditioning); the solid fraction differs only by round-off of the sums (4 terms
+    of O(1): 1e-12); positions move by the force error over 400 steps, far below
+    1e-9 d."""
+    fluid_parallel(args, "fluid_parallel", ["-pressure_ksp_rtol", "1e-10"],
+                   {"position/d": 1e-9, "pressure/range": 1e-8, "solid_fraction": 1e-12})
+
+
+def case_compressible(args):
+    """Compressible pressure (K_T = 1 atm, BDF2) in the coupled run on 1, 2 (2x1, 1x2) ranks:
+    agreement to the solver tolerance as in fluid_parallel (Newton and GMRES to 1e-12 here,
+    the same bounds), and the fluid mass conserved over the run: each fluid step may change
+    it by at most the Newton stopping bound -compress_mass_rtol (1e-14) plus the round-off
+    of the mass sum (~N eps = 3e-13 on 31 x 47 nodes); 40 fluid steps: 2e-11."""
+    log = fluid_parallel(args, "compressible", ["-fluid_bulk_modulus", "101325", "-compress_ts_type", "bdf",
+                                                "-compress_mass_rtol", "1e-14", "-compress_snes_rtol", "1e-12",
+                                                "-compress_ksp_rtol", "1e-12"],
+                         {"position/d": 1e-9, "pressure/range": 1e-8, "solid_fraction": 1e-12})
+    drifts = [float(l.split("fluid mass drift")[1].split()[0]) for l in log.splitlines() if "fluid mass drift" in l]
+    assert len(drifts) >= 4, log
+    print(f"compressible: fluid mass drift over the run (monitor, every 100 steps): {', '.join(f'{d:.1e}' for d in drifts)}")
+    assert max(abs(d) for d in drifts) < 2e-11, drifts
+    assert "compressible Darcy" in log and "TS bdf" in log, log
 
 
 def case_scenes(args):
@@ -251,7 +276,7 @@ def case_badoptions(args):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions", "fluid_parallel", "scenes", "cache"])
+    ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions", "fluid_parallel", "compressible", "scenes", "cache"])
     ap.add_argument("--grit", required=True)
     ap.add_argument("--mpiexec", default="mpiexec")
     ap.add_argument("--workdir", default="test-work")
