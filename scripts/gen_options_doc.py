@@ -22,11 +22,13 @@ RANGES = {
     "-fluid_solid_fraction_min": "0 < min < max < 1", "-fluid_solid_fraction_max": "0 < min < max < 1",
     "-fluid_factor_3d": "(0, 1]", "-fluid_permeability_radius": "> 0", "-fluid_solve_every": ">= 1",
     "-fluid_added_mass": "needs -fluid_density > 0", "-plate_friction": "[0, 2]", "-plate_janssen": "(0, 2]",
+    "-fluid_bulk_modulus": "> 0 Pa, or inf", "-fluid_solve_tau_fraction": "(0, 2]", "-compress_mass_rtol": "(0, 1)",
 }
 KEEP_DA = {"-da_grid_x", "-da_grid_y", "-da_processors_x", "-da_processors_y"}
 # PETSc's own sections (their options are in PETSc's manual pages)
 SKIP = ("Star Forest", "Distribution Manager", "Viewer", "Options for", "Matrix", "Preconditioner", "Krylov",
-        "Vector", "Index Set", "PetscDevice", "Root PetscDeviceContext")
+        "Vector", "Index Set", "PetscDevice", "Root PetscDeviceContext", "Time step", "TS ", "TSAdapt", "Adaptive",
+        "Nonlinear", "SNES", "Eisenstat", "Linesearch", "Line search", "Theta", "BDF", "ARKIMEX", "DM ", "MatFDColoring", "Jacobian")
 
 HEADER = """# grit options
 
@@ -41,13 +43,11 @@ Solver options of PETSc objects (`-pressure_ksp_*`, `-pressure_pc_*`, …) follo
 """
 
 
-def main():
-    exe = sys.argv[1] if len(sys.argv) > 1 else "build/grit"
-    txt = subprocess.run([exe, "-help", "-fluid_model", "darcy"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True).stdout
+def sections(txt):
+    """-help text -> [(section title, [markdown rows])] for grit's own sections"""
     lines = txt.splitlines()
     start = next(i for i, l in enumerate(lines) if l.startswith("Hele-Shaw cell"))
-    out = [HEADER]
-    sec = None
+    secs, sec = [], None
     for l in lines[start:]:
         if l.startswith("---"):
             continue
@@ -55,7 +55,7 @@ def main():
         if m:
             sec = m.group(1)
             if not sec.startswith(SKIP):
-                out += ["", f"## {sec}", "", "| option | default | meaning (unit) | allowed |", "|---|---|---|---|"]
+                secs.append((sec, []))
             continue
         if sec is None or sec.startswith(SKIP):
             continue
@@ -68,7 +68,21 @@ def main():
             dflt = fm.group(1).strip()
         if opt.startswith("-da_") and opt not in KEEP_DA:
             continue
-        out.append(f"| `{opt}` | {dflt} | {desc} | {RANGES.get(opt, '')} |")
+        secs[-1][1].append(f"| `{opt}` | {dflt} | {desc} | {RANGES.get(opt, '')} |")
+    return secs
+
+
+def main():
+    exe = sys.argv[1] if len(sys.argv) > 1 else "build/grit"
+    out, seen = [HEADER], set()
+    # incompressible (Poisson, -pressure_) and compressible (TS, -compress_) fluid: each lists its own solver
+    for extra in (["-fluid_model", "darcy"], ["-fluid_model", "darcy", "-fluid_bulk_modulus", "101325"]):
+        txt = subprocess.run([exe, "-help"] + extra, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True).stdout
+        for title, rows in sections(txt):
+            if title in seen:
+                continue
+            seen.add(title)
+            out += ["", f"## {title}", "", "| option | default | meaning (unit) | allowed |", "|---|---|---|---|"] + rows
     open("docs/options.md", "w").write("\n".join(out) + "\n")
 
 
