@@ -14,6 +14,7 @@ struct _n_GritCompress {
   TS        ts;
   Vec       s;          /* state w = phi (1 + p/K) - phi_ref: the fluid mass less a fixed reference */
   Vec       ref;        /* ghosted local phi_ref, the porosity at initialisation (fixed in time) */
+  Vec       refg;       /* the same, global (checkpointed) */
   Vec       area;       /* control areas A_i (m^2) */
   Vec       Fold, Fnew; /* ghosted fields at t_old, t_new (local Vecs of daf) */
   PetscReal t_old, t_new;
@@ -163,17 +164,57 @@ static PetscErrorCode IJacobianLocal(DMDALocalInfo *info, PetscReal t, void *xx,
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* the TS, SNES, KSP and PC (with the defaults of docs/compressible.md), then the user's options */
+static PetscErrorCode CreateTS(GritCompress C)
+{
+  TSAdapt   adapt;
+  SNES      snes;
+  KSP       ksp;
+  PC        pc;
+  PetscBool isark;
+  PetscFunctionBeginUser;
+  PetscCall(TSCreate(C->comm, &C->ts));
+  PetscCall(TSSetOptionsPrefix(C->ts, "compress_"));
+  PetscCall(TSSetDM(C->ts, C->da));
+  PetscCall(TSSetProblemType(C->ts, TS_NONLINEAR));
+  PetscCall(TSSetEquationType(C->ts, TS_EQ_IMPLICIT));
+  PetscCall(TSSetType(C->ts, TSBDF)); /* L-stable (docs/compressible.md, stability study) */
+  PetscCall(TSBDFSetOrder(C->ts, 2));
+  PetscCall(DMDATSSetIFunctionLocal(C->da, INSERT_VALUES, IFunctionLocal, C));
+  PetscCall(DMDATSSetIJacobianLocal(C->da, IJacobianLocal, C));
+  PetscCall(TSSetExactFinalTime(C->ts, TS_EXACTFINALTIME_MATCHSTEP));
+  PetscCall(TSSetMaxTime(C->ts, 1e30)); /* stepped by the coupling, one TSStep per fluid step (TSStep wants a finite bound) */
+  PetscCall(TSSetMaxSNESFailures(C->ts, 1));
+  PetscCall(TSSetErrorIfStepFails(C->ts, PETSC_FALSE)); /* we diagnose it ourselves */
+  PetscCall(TSGetAdapt(C->ts, &adapt));
+  PetscCall(TSAdaptSetType(adapt, TSADAPTNONE)); /* the fluid step is set by the coupling */
+  PetscCall(TSGetSNES(C->ts, &snes));
+  PetscCall(SNESGetKSP(snes, &ksp));
+  PetscCall(KSPSetType(ksp, KSPGMRES));
+  PetscCall(KSPGetPC(ksp, &pc));
+  PetscCall(PCSetType(pc, PCGAMG));
+  /* Newton to a 1e-4 residual reduction (one iteration after the BDF predictor, typically),
+     the preconditioner rebuilt every 5 Newton iterations across time steps: docs/compressible.md */
+  PetscCall(SNESSetTolerances(snes, PETSC_DEFAULT, 1e-4, PETSC_DEFAULT, 20, PETSC_DEFAULT));
+  PetscCall(SNESSetLagPreconditioner(snes, 5));
+  PetscCall(SNESSetLagPreconditionerPersists(snes, PETSC_TRUE));
+  { /* the problem is mildly nonlinear (p/K_T): full Newton steps, no line search */
+    SNESLineSearch ls;
+    PetscCall(SNESGetLineSearch(snes, &ls));
+    PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
+  }
+  PetscCall(TSSetFromOptions(C->ts));
+  PetscCall(PetscObjectTypeCompare((PetscObject)C->ts, TSARKIMEX, &isark));
+  if (isark) PetscCall(TSARKIMEXSetFullyImplicit(C->ts, PETSC_TRUE)); /* no explicit part */
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritCompressCreate(DM daf, PetscReal hx, PetscReal hy, PetscReal K, PetscReal rs_max, GritCompress *Cout)
 {
   GritCompress    C;
   const PetscInt *lx, *ly;
   PetscInt        px, py, dof, sw;
   DMDAStencilType st;
-  TSAdapt         adapt;
-  SNES            snes;
-  KSP             ksp;
-  PC              pc;
-  PetscBool       isark;
   static PetscBool registered = PETSC_FALSE;
   PetscFunctionBeginUser;
   if (!registered) {
@@ -209,48 +250,18 @@ PetscErrorCode GritCompressCreate(DM daf, PetscReal hx, PetscReal hy, PetscReal 
     PetscCall(DMDAVecRestoreArray(C->da, C->area, &A));
   }
   PetscCall(DMCreateLocalVector(C->da, &C->ref));
+  PetscCall(VecDuplicate(C->s, &C->refg));
+  PetscCall(PetscObjectSetName((PetscObject)C->refg, "porosity_reference"));
   PetscCall(DMCreateLocalVector(daf, &C->Fold));
   PetscCall(VecDuplicate(C->Fold, &C->Fnew));
 
-  PetscCall(TSCreate(C->comm, &C->ts));
-  PetscCall(TSSetOptionsPrefix(C->ts, "compress_"));
-  PetscCall(TSSetDM(C->ts, C->da));
-  PetscCall(TSSetProblemType(C->ts, TS_NONLINEAR));
-  PetscCall(TSSetEquationType(C->ts, TS_EQ_IMPLICIT));
-  PetscCall(TSSetType(C->ts, TSBDF)); /* L-stable (docs/compressible.md, stability study) */
-  PetscCall(TSBDFSetOrder(C->ts, 2));
-  PetscCall(DMDATSSetIFunctionLocal(C->da, INSERT_VALUES, IFunctionLocal, C));
-  PetscCall(DMDATSSetIJacobianLocal(C->da, IJacobianLocal, C));
-  PetscCall(TSSetExactFinalTime(C->ts, TS_EXACTFINALTIME_MATCHSTEP));
-  PetscCall(TSSetMaxTime(C->ts, 1e30)); /* stepped by the coupling, one TSStep per fluid step (TSStep wants a finite bound) */
-  PetscCall(TSSetMaxSNESFailures(C->ts, 1));
-  PetscCall(TSSetErrorIfStepFails(C->ts, PETSC_FALSE)); /* we diagnose it ourselves */
-  PetscCall(TSGetAdapt(C->ts, &adapt));
-  PetscCall(TSAdaptSetType(adapt, TSADAPTNONE)); /* the fluid step is set by the coupling */
-  PetscCall(TSGetSNES(C->ts, &snes));
-  PetscCall(SNESGetKSP(snes, &ksp));
-  PetscCall(KSPSetType(ksp, KSPGMRES));
-  PetscCall(KSPGetPC(ksp, &pc));
-  PetscCall(PCSetType(pc, PCGAMG));
-  /* Newton to a 1e-4 residual reduction (one iteration after the BDF predictor, typically),
-     the preconditioner rebuilt every 5 Newton iterations across time steps: docs/compressible.md */
-  PetscCall(SNESSetTolerances(snes, PETSC_DEFAULT, 1e-4, PETSC_DEFAULT, 20, PETSC_DEFAULT));
-  PetscCall(SNESSetLagPreconditioner(snes, 5));
-  PetscCall(SNESSetLagPreconditionerPersists(snes, PETSC_TRUE));
-  { /* the problem is mildly nonlinear (p/K_T): full Newton steps, no line search */
-    SNESLineSearch ls;
-    PetscCall(SNESGetLineSearch(snes, &ls));
-    PetscCall(SNESLineSearchSetType(ls, SNESLINESEARCHBASIC));
-  }
   C->mass_rtol = 1e-11;
   PetscOptionsBegin(C->comm, "compress_", "Compressible pressure (TS; also every -compress_ts_, -compress_snes_, -compress_ksp_, -compress_pc_ option)", "grit");
   PetscCall(PetscOptionsReal("-mass_rtol", "Newton stops when a step's fluid-mass error bound dt sqrt(N) |F|_2 is below this fraction of the fluid mass (-)", "", C->mass_rtol, &C->mass_rtol, NULL));
   PetscOptionsEnd();
   PetscCheck(C->mass_rtol > 0 && C->mass_rtol < 1, C->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -compress_mass_rtol = %g is out of range: allowed (0, 1)", (double)C->mass_rtol);
   PetscCall(PetscOptionsHasName(NULL, "compress_", "-snes_atol", &C->user_atol));
-  PetscCall(TSSetFromOptions(C->ts));
-  PetscCall(PetscObjectTypeCompare((PetscObject)C->ts, TSARKIMEX, &isark));
-  if (isark) PetscCall(TSARKIMEXSetFullyImplicit(C->ts, PETSC_TRUE)); /* no explicit part */
+  PetscCall(CreateTS(C));
   *Cout = C;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -306,6 +317,7 @@ PetscErrorCode GritCompressInitialize(GritCompress C, Vec Floc, PetscReal t, Vec
   PetscCall(DMDAVecRestoreArray(C->da, C->s, &s));
   PetscCall(VecDot(g, C->area, &mref));
   C->mass_ref = PetscRealPart(mref);
+  PetscCall(VecCopy(g, C->refg));
   PetscCall(DMGlobalToLocal(C->da, g, INSERT_VALUES, C->ref));
   PetscCall(DMRestoreGlobalVector(C->da, &g));
   PetscCall(DMDAVecRestoreArrayRead(C->da, p, &pa));
@@ -408,18 +420,32 @@ PetscErrorCode GritCompressGetTS(GritCompress C, TS *ts)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode GritCompressGetState(GritCompress C, Vec *w, Vec *ref)
+PetscErrorCode GritCompressGetState(GritCompress C, Vec *w, Vec *ref, PetscReal **t, PetscReal **mass_ref)
 {
   PetscFunctionBeginUser;
   if (w) *w = C->s;
-  if (ref) *ref = C->ref;
+  if (ref) *ref = C->refg;
+  if (t) *t = &C->t_new;
+  if (mass_ref) *mass_ref = &C->mass_ref;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode GritCompressResetHistory(GritCompress C)
+/* A fresh TS (so multistep history, Newton and preconditioner lag counters start anew, as in a
+ * run restarted here) continuing from the state w at t_new with the fields Floc, which must be
+ * those of the last step (or restored with the state). */
+PetscErrorCode GritCompressResetHistory(GritCompress C, Vec Floc)
 {
   PetscFunctionBeginUser;
-  PetscCall(TSRestartStep(C->ts));
+  PetscCall(TSDestroy(&C->ts));
+  PetscCall(CreateTS(C));
+  PetscCall(DMGlobalToLocal(C->da, C->refg, INSERT_VALUES, C->ref));
+  PetscCall(VecCopy(Floc, C->Fnew));
+  PetscCall(VecCopy(Floc, C->Fold));
+  C->t_old = C->t_new;
+  PetscCall(TSSetTime(C->ts, C->t_new));
+  PetscCall(TSSetStepNumber(C->ts, 0));
+  PetscCall(TSSetSolution(C->ts, C->s));
+  C->initialized = PETSC_TRUE;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -458,6 +484,7 @@ PetscErrorCode GritCompressDestroy(GritCompress *C)
   PetscCall(VecDestroy(&(*C)->s));
   PetscCall(VecDestroy(&(*C)->area));
   PetscCall(VecDestroy(&(*C)->ref));
+  PetscCall(VecDestroy(&(*C)->refg));
   PetscCall(VecDestroy(&(*C)->Fold));
   PetscCall(VecDestroy(&(*C)->Fnew));
   PetscCall(DMDestroy(&(*C)->da));

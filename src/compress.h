@@ -46,7 +46,9 @@ PetscErrorCode GritCompressFluidMass(GritCompress C, PetscReal *M);
 PetscErrorCode GritCompressSetFields(GritCompress C, Vec Fold, PetscReal t_old, Vec Fnew, PetscReal t_new);
 PetscErrorCode GritCompressGetStats(GritCompress C, PetscInt *steps, PetscInt *snes_its, PetscInt *ksp_its);
 PetscErrorCode GritCompressGetTS(GritCompress C, TS *ts);
-PetscErrorCode GritCompressGetState(GritCompress C, Vec *w, Vec *ref); /* the TS state w and the ghosted local phi_ref (borrowed) */
-PetscErrorCode GritCompressResetHistory(GritCompress C);     /* multistep schemes restart at the next step */
+/* the state to checkpoint (borrowed): TS state w, global phi_ref, time of the state, sum A phi_ref */
+PetscErrorCode GritCompressGetState(GritCompress C, Vec *w, Vec *ref, PetscReal **t, PetscReal **mass_ref);
+/* a fresh TS from the (restored) state with the fields Floc of its time: as a run restarted there */
+PetscErrorCode GritCompressResetHistory(GritCompress C, Vec Floc);
 PetscErrorCode GritCompressView(GritCompress C, PetscViewer v);
 PetscErrorCode GritCompressDestroy(GritCompress *C);

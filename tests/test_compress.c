@@ -190,7 +190,7 @@ static PetscErrorCode TestJacobian(void)
   PetscCall(GritCompressInitialize(C, F0, 0, p));
   PetscCall(GritCompressSetFields(C, F0, 0, F1, 0.01)); /* evaluate between two different field sets */
   PetscCall(GritCompressGetTS(C, &ts));
-  PetscCall(GritCompressGetState(C, &s, NULL));
+  PetscCall(GritCompressGetState(C, &s, NULL, NULL, NULL));
   PetscCall(VecDuplicate(s, &sdot));
   PetscCall(VecSetRandom(sdot, NULL));
   PetscCall(DMCreateMatrix(g.da, &Ja));
