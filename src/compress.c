@@ -282,6 +282,7 @@ static PetscErrorCode StateToPressure(GritCompress C, Vec p)
     for (PetscInt i = xs; i < xs + xm; i++) {
       const PetscReal phi = 1 - PetscMin(PetscRealPart(F[j][i][GF_RS]), C->rs_max);
       pa[j][i]            = C->K * (PetscRealPart(s[j][i]) + (PetscRealPart(rf[j][i]) - phi)) / phi;
+      PetscCheck(PetscRealPart(pa[j][i]) > -C->K && !PetscIsInfOrNanScalar(pa[j][i]), PETSC_COMM_SELF, PETSC_ERR_FP, "Compressible pressure p = %g Pa at node (%" PetscInt_FMT ", %" PetscInt_FMT ") at t = %.9g s: the absolute pressure p + K_T must stay > 0 (K_T = %g Pa); shorten the fluid step (-fluid_solve_every)", (double)PetscRealPart(pa[j][i]), i, j, (double)C->t_new, (double)C->K);
     }
   PetscCall(DMDAVecRestoreArray(C->da, p, &pa));
   PetscCall(DMDAVecRestoreArrayRead(C->da, C->ref, &rf));

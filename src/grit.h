@@ -226,6 +226,7 @@ struct _n_GritSim {
   GritMonitor mon;
   PetscReal   t, t_final;
   PetscInt    step, max_steps;
+  PetscBool   options_pending; /* the full unused-option check is still due (compressible: after the first TS step) */
 };
 
 PetscErrorCode GritParamsSetFromOptions(GritParams *, MPI_Comm);

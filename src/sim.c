@@ -185,7 +185,10 @@ PetscErrorCode GritSimSetUp(GritSim sim)
   PetscCall(GritInitApply(sim));
   PetscCall(GritSimCheckGrains(sim));
   PetscCall(GritSimPrime(sim));
-  PetscCall(GritCheckUnusedOptions(sim->comm, PETSC_FALSE)); /* and the solvers theirs */
+  /* and the solvers theirs; the TS/SNES read some (monitors, reasons) only at their first
+     step, which comes with the second fluid solve (GritSimStep checks then) */
+  if (sim->fl.on && sim->fl.C) sim->options_pending = PETSC_TRUE;
+  else PetscCall(GritCheckUnusedOptions(sim->comm, PETSC_FALSE));
   PetscCall(GritOutputPrepare(sim));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -331,6 +334,10 @@ PetscErrorCode GritSimStep(GritSim sim)
   else PetscCall(GritDomainGhostsRefresh(&sim->dom, g));
   sim->par.floor_y = sim->par.floor_v * (sim->t + dt); /* forces at t + dt */
   PetscCall(Forces(sim, sim->t + dt));
+  if (sim->options_pending && sim->fl.nsolves >= 2) {
+    PetscCall(GritCheckUnusedOptions(sim->comm, PETSC_FALSE));
+    sim->options_pending = PETSC_FALSE;
+  }
   PetscCall(PetscLogEventBegin(GritLog.integrate, 0, 0, 0, 0));
   PetscCall(FinalKick(sim));
   PetscCall(PetscLogEventEnd(GritLog.integrate, 0, 0, 0, 0));
