@@ -5,7 +5,8 @@ static const char help[] = "Verification of the compressible Darcy pressure Grit
                            "  3. K_T -> inf: the compressible steady state tends to the incompressible pressure at rate 1/K_T\n"
                            "  4. fluid mass conserved to the solver tolerance while the fields change (BDF2, CN)\n"
                            "  5. the same solution on the world communicator (1 or 2 ranks) and on one rank\n"
-                           "  6. a failing Newton solve stops with an error naming the step\n";
+                           "  6. a failing Newton solve stops with an error naming the step\n"
+                           "  7. restart: a fresh solver restored from the state equals the running one after its history reset, bit for bit\n";
 
 /* Tolerances (derivations here and in docs/compressible.md):
  *  - Jacobian: FD colouring perturbs s by h = sqrt(eps) max(|s|, 0.1) ~ 1.5e-8; the entries
@@ -555,6 +556,55 @@ static PetscErrorCode TestFailure(void)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* ---------------------------------------------------------------- 7. restart */
+static PetscErrorCode TestRestart(void)
+{
+  Grid         g;
+  GritCompress A, B;
+  Vec          F, pa, pb, wa, wb, ra, rb;
+  PetscReal    K = 1e5, dt = 2e-4, *ta, *tb, *ma, *mb, diff;
+  PetscFunctionBeginUser;
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "7. restart from the state (BDF2, moving fields, 5 + 5 steps)\n"));
+  PetscCall(SetOpt("-compress_ts_type", "bdf"));
+  PetscCall(GridCreate(PETSC_COMM_WORLD, 17, 25, 0.01, 0.016, &g));
+  PetscCall(DMCreateLocalVector(g.daf, &F));
+  PetscCall(DMCreateGlobalVector(g.da, &pa));
+  PetscCall(VecDuplicate(pa, &pb));
+  PetscCall(FillFields(&g, FieldsMoving, 0, F));
+  PetscCall(FillScalar(&g, PBump, 0, &K, pa));
+  PetscCall(GritCompressCreate(g.daf, g.hx, g.hy, K, 0.9, &A));
+  PetscCall(GritCompressInitialize(A, F, 0, pa));
+  for (PetscInt n = 1; n <= 5; n++) {
+    PetscCall(FillFields(&g, FieldsMoving, n * dt, F));
+    PetscCall(GritCompressStep(A, F, n * dt, pa));
+  }
+  /* "checkpoint": the running solver drops its history; a new one takes the state */
+  PetscCall(GritCompressResetHistory(A, F));
+  PetscCall(GritCompressCreate(g.daf, g.hx, g.hy, K, 0.9, &B));
+  PetscCall(GritCompressGetState(A, &wa, &ra, &ta, &ma));
+  PetscCall(GritCompressGetState(B, &wb, &rb, &tb, &mb));
+  PetscCall(VecCopy(wa, wb));
+  PetscCall(VecCopy(ra, rb));
+  *tb = *ta;
+  *mb = *ma;
+  PetscCall(GritCompressResetHistory(B, F));
+  for (PetscInt n = 6; n <= 10; n++) {
+    PetscCall(FillFields(&g, FieldsMoving, n * dt, F));
+    PetscCall(GritCompressStep(A, F, n * dt, pa));
+    PetscCall(GritCompressStep(B, F, n * dt, pb));
+  }
+  PetscCall(VecAXPY(pb, -1, pa));
+  PetscCall(VecNorm(pb, NORM_INFINITY, &diff));
+  PetscCall(Check((PetscBool)(diff == 0), "max |p_restarted - p_running| (Pa), must be 0", diff, 0));
+  PetscCall(GritCompressDestroy(&A));
+  PetscCall(GritCompressDestroy(&B));
+  PetscCall(VecDestroy(&pa));
+  PetscCall(VecDestroy(&pb));
+  PetscCall(VecDestroy(&F));
+  PetscCall(GridDestroy(&g));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 int main(int argc, char **argv)
 {
   PetscFunctionBeginUser;
@@ -568,6 +618,7 @@ int main(int argc, char **argv)
   PetscCall(TestMass("bdf", 1.0));
   PetscCall(TestMass("cn", 0.5));
   PetscCall(TestRanks());
+  PetscCall(TestRestart());
   PetscCall(TestFailure());
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %" PetscInt_FMT " check(s) failed\n", nfail ? "FAIL" : "PASS", nfail));
   PetscCall(PetscFinalize());
