@@ -66,95 +66,110 @@ static inline void Flux(PetscReal wa, PetscReal wb, PetscReal ra, PetscReal rb, 
   *dFb = 0.5 * l * unb - T * (1 + qb) / b->phi;
 }
 
+/* arrays and constants of one residual/Jacobian evaluation */
+typedef struct {
+  const PetscScalar **x, **rf, ***o, ***n;
+  PetscReal           al, hx, hy, K, rsm;
+  PetscInt            Mx, My;
+} Eval;
+
+static PetscErrorCode EvalBegin(GritCompress C, DMDALocalInfo *info, PetscReal t, void *xx, Eval *e)
+{
+  PetscFunctionBeginUser;
+  e->x   = (const PetscScalar **)xx;
+  e->al  = Weight(C, t);
+  e->hx  = C->hx;
+  e->hy  = C->hy;
+  e->K   = C->K;
+  e->rsm = C->rs_max;
+  e->Mx  = info->mx;
+  e->My  = info->my;
+  PetscCall(DMDAVecGetArrayRead(C->da, C->ref, &e->rf));
+  PetscCall(DMDAVecGetArrayDOFRead(C->daf, C->Fold, &e->o));
+  PetscCall(DMDAVecGetArrayDOFRead(C->daf, C->Fnew, &e->n));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode EvalEnd(GritCompress C, Eval *e)
+{
+  PetscFunctionBeginUser;
+  PetscCall(DMDAVecRestoreArrayDOFRead(C->daf, C->Fold, &e->o));
+  PetscCall(DMDAVecRestoreArrayDOFRead(C->daf, C->Fnew, &e->n));
+  PetscCall(DMDAVecRestoreArrayRead(C->da, C->ref, &e->rf));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* the flux part of row (i, j): residual r (without the A dw/dt term), its derivative
+ * with respect to w_ij (diag) and to the nc neighbours col[] (v[]) */
+static inline void Row(const Eval *e, PetscInt i, PetscInt j, PetscReal *r, PetscReal *diag, MatStencil col[4], PetscScalar v[4], PetscInt *nc)
+{
+  const Node      a  = NodeAt(e->o[j][i], e->n[j][i], e->al, e->rsm);
+  const PetscReal lx = e->hy * EdgeFactor(j, e->My), ly = e->hx * EdgeFactor(i, e->Mx); /* lengths of the x- and y-faces */
+  const PetscReal wa = PetscRealPart(e->x[j][i]), ra = PetscRealPart(e->rf[j][i]);
+  const PetscInt  ni[4] = {i + 1, i - 1, i, i}, nj[4] = {j, j, j + 1, j - 1};
+  const PetscBool in[4] = {(PetscBool)(i < e->Mx - 1), (PetscBool)(i > 0), (PetscBool)(j < e->My - 1), (PetscBool)(j > 0)};
+  *r = *diag = 0;
+  *nc        = 0;
+  for (int k = 0; k < 4; k++) {
+    if (!in[k]) continue;
+    {
+      const PetscInt  ii = ni[k], jj = nj[k];
+      const Node      b  = NodeAt(e->o[jj][ii], e->n[jj][ii], e->al, e->rsm);
+      const PetscReal sg = (k == 0 || k == 2) ? 1 : -1; /* outward normal along +x/+y or -x/-y */
+      const PetscReal una = sg * (k < 2 ? a.ux : a.uy), unb = sg * (k < 2 ? b.ux : b.uy);
+      PetscReal       F, d1, d2;
+      Flux(wa, PetscRealPart(e->x[jj][ii]), ra, PetscRealPart(e->rf[jj][ii]), &a, &b, una, unb, e->K, k < 2 ? lx : ly, k < 2 ? e->hx : e->hy, &F, &d1, &d2);
+      *r += F;
+      *diag += d1;
+      col[*nc].i = ii;
+      col[*nc].j = jj;
+      col[*nc].k = col[*nc].c = 0;
+      v[(*nc)++] = d2;
+    }
+  }
+}
+
 static PetscErrorCode IFunctionLocal(DMDALocalInfo *info, PetscReal t, void *xx, void *xxdot, void *ff, void *ctx)
 {
-  GritCompress        C = (GritCompress)ctx;
-  PetscScalar       **x = (PetscScalar **)xx, **xdot = (PetscScalar **)xxdot, **f = (PetscScalar **)ff;
-  const PetscScalar ***o, ***n, **rf;
-  const PetscReal     al = Weight(C, t), hx = C->hx, hy = C->hy, K = C->K, rsm = C->rs_max;
-  const PetscInt      Mx = info->mx, My = info->my;
+  GritCompress  C    = (GritCompress)ctx;
+  PetscScalar **xdot = (PetscScalar **)xxdot, **f = (PetscScalar **)ff;
+  Eval          e;
   PetscFunctionBeginUser;
-  PetscCall(DMDAVecGetArrayRead(C->da, C->ref, &rf));
-  PetscCall(DMDAVecGetArrayDOFRead(C->daf, C->Fold, &o));
-  PetscCall(DMDAVecGetArrayDOFRead(C->daf, C->Fnew, &n));
+  PetscCall(EvalBegin(C, info, t, xx, &e));
   for (PetscInt j = info->ys; j < info->ys + info->ym; j++)
     for (PetscInt i = info->xs; i < info->xs + info->xm; i++) {
-      const Node      a  = NodeAt(o[j][i], n[j][i], al, rsm);
-      const PetscReal lx = hy * EdgeFactor(j, My), ly = hx * EdgeFactor(i, Mx); /* lengths of the x- and y-faces */
-      const PetscReal sa = PetscRealPart(x[j][i]), ra = PetscRealPart(rf[j][i]);
-      PetscReal       r  = hx * hy * EdgeFactor(i, Mx) * EdgeFactor(j, My) * PetscRealPart(xdot[j][i]), F, d1, d2;
-      if (i < Mx - 1) {
-        const Node b = NodeAt(o[j][i + 1], n[j][i + 1], al, rsm);
-        Flux(sa, PetscRealPart(x[j][i + 1]), ra, PetscRealPart(rf[j][i + 1]), &a, &b, a.ux, b.ux, K, lx, hx, &F, &d1, &d2);
-        r += F;
-      }
-      if (i > 0) {
-        const Node b = NodeAt(o[j][i - 1], n[j][i - 1], al, rsm);
-        Flux(sa, PetscRealPart(x[j][i - 1]), ra, PetscRealPart(rf[j][i - 1]), &a, &b, -a.ux, -b.ux, K, lx, hx, &F, &d1, &d2);
-        r += F;
-      }
-      if (j < My - 1) {
-        const Node b = NodeAt(o[j + 1][i], n[j + 1][i], al, rsm);
-        Flux(sa, PetscRealPart(x[j + 1][i]), ra, PetscRealPart(rf[j + 1][i]), &a, &b, a.uy, b.uy, K, ly, hy, &F, &d1, &d2);
-        r += F;
-      }
-      if (j > 0) {
-        const Node b = NodeAt(o[j - 1][i], n[j - 1][i], al, rsm);
-        Flux(sa, PetscRealPart(x[j - 1][i]), ra, PetscRealPart(rf[j - 1][i]), &a, &b, -a.uy, -b.uy, K, ly, hy, &F, &d1, &d2);
-        r += F;
-      }
-      f[j][i] = r;
+      MatStencil  col[4];
+      PetscScalar v[4];
+      PetscReal   r, diag;
+      PetscInt    nc;
+      Row(&e, i, j, &r, &diag, col, v, &nc);
+      f[j][i] = r + e.hx * e.hy * EdgeFactor(i, e.Mx) * EdgeFactor(j, e.My) * PetscRealPart(xdot[j][i]);
     }
-  PetscCall(DMDAVecRestoreArrayDOFRead(C->daf, C->Fold, &o));
-  PetscCall(DMDAVecRestoreArrayDOFRead(C->daf, C->Fnew, &n));
-  PetscCall(DMDAVecRestoreArrayRead(C->da, C->ref, &rf));
+  PetscCall(EvalEnd(C, &e));
   PetscCall(PetscLogFlops(60.0 * info->xm * info->ym));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 static PetscErrorCode IJacobianLocal(DMDALocalInfo *info, PetscReal t, void *xx, void *xxdot, PetscReal shift, Mat J, Mat Jp, void *ctx)
 {
-  GritCompress        C = (GritCompress)ctx;
-  PetscScalar       **x = (PetscScalar **)xx;
-  const PetscScalar ***o, ***n, **rf;
-  const PetscReal     al = Weight(C, t), hx = C->hx, hy = C->hy, K = C->K, rsm = C->rs_max;
-  const PetscInt      Mx = info->mx, My = info->my;
+  GritCompress C = (GritCompress)ctx;
+  Eval         e;
   PetscFunctionBeginUser;
   (void)xxdot;
-  PetscCall(DMDAVecGetArrayRead(C->da, C->ref, &rf));
-  PetscCall(DMDAVecGetArrayDOFRead(C->daf, C->Fold, &o));
-  PetscCall(DMDAVecGetArrayDOFRead(C->daf, C->Fnew, &n));
+  PetscCall(EvalBegin(C, info, t, xx, &e));
   for (PetscInt j = info->ys; j < info->ys + info->ym; j++)
     for (PetscInt i = info->xs; i < info->xs + info->xm; i++) {
-      const Node      a  = NodeAt(o[j][i], n[j][i], al, rsm);
-      const PetscReal lx = hy * EdgeFactor(j, My), ly = hx * EdgeFactor(i, Mx);
-      const PetscReal sa = PetscRealPart(x[j][i]), ra = PetscRealPart(rf[j][i]);
-      MatStencil      row = {0}, col[5] = {{0}};
-      PetscScalar     v[5];
-      PetscInt        nc = 1;
-      PetscReal       F, d1, d2;
+      MatStencil  row = {0}, col[5] = {{0}};
+      PetscScalar v[5];
+      PetscReal   r, diag;
+      PetscInt    nc;
+      Row(&e, i, j, &r, &diag, col + 1, v + 1, &nc);
       row.i = col[0].i = i;
       row.j = col[0].j = j;
-      v[0]             = shift * hx * hy * EdgeFactor(i, Mx) * EdgeFactor(j, My);
-#define NEIGHBOUR(ii, jj, ua, ub, l, h) \
-  do { \
-    const Node b = NodeAt(o[jj][ii], n[jj][ii], al, rsm); \
-    Flux(sa, PetscRealPart(x[jj][ii]), ra, PetscRealPart(rf[jj][ii]), &a, &b, ua, ub, K, l, h, &F, &d1, &d2); \
-    v[0] += d1; \
-    col[nc].i = ii; \
-    col[nc].j = jj; \
-    v[nc++]   = d2; \
-  } while (0)
-      if (i < Mx - 1) NEIGHBOUR(i + 1, j, a.ux, b.ux, lx, hx);
-      if (i > 0) NEIGHBOUR(i - 1, j, -a.ux, -b.ux, lx, hx);
-      if (j < My - 1) NEIGHBOUR(i, j + 1, a.uy, b.uy, ly, hy);
-      if (j > 0) NEIGHBOUR(i, j - 1, -a.uy, -b.uy, ly, hy);
-#undef NEIGHBOUR
-      PetscCall(MatSetValuesStencil(Jp, 1, &row, nc, col, v, INSERT_VALUES));
+      v[0]             = diag + shift * e.hx * e.hy * EdgeFactor(i, e.Mx) * EdgeFactor(j, e.My);
+      PetscCall(MatSetValuesStencil(Jp, 1, &row, nc + 1, col, v, INSERT_VALUES));
     }
-  PetscCall(DMDAVecRestoreArrayDOFRead(C->daf, C->Fold, &o));
-  PetscCall(DMDAVecRestoreArrayDOFRead(C->daf, C->Fnew, &n));
-  PetscCall(DMDAVecRestoreArrayRead(C->da, C->ref, &rf));
+  PetscCall(EvalEnd(C, &e));
   PetscCall(MatAssemblyBegin(Jp, MAT_FINAL_ASSEMBLY));
   PetscCall(MatAssemblyEnd(Jp, MAT_FINAL_ASSEMBLY));
   if (J != Jp) {
@@ -189,6 +204,9 @@ static PetscErrorCode CreateTS(GritCompress C)
   PetscCall(TSGetAdapt(C->ts, &adapt));
   PetscCall(TSAdaptSetType(adapt, TSADAPTNONE)); /* the fluid step is set by the coupling */
   PetscCall(TSGetSNES(C->ts, &snes));
+  /* the DM keeps the SNES callbacks of an earlier TS on it (GritCompressResetHistory): point them at this one */
+  PetscCall(SNESSetFunction(snes, NULL, SNESTSFormFunction, C->ts));
+  PetscCall(SNESSetJacobian(snes, NULL, NULL, SNESTSFormJacobian, C->ts));
   PetscCall(SNESGetKSP(snes, &ksp));
   PetscCall(KSPSetType(ksp, KSPGMRES));
   PetscCall(KSPGetPC(ksp, &pc));
