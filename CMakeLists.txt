@@ -20,7 +20,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 
 add_library(gritcore STATIC
   src/params.c src/grains.c src/domain.c src/contact.c src/init.c src/io.c src/monitor.c src/sim.c
-  src/fluid.c src/pressure.c)
+  src/fluid.c src/pressure.c src/checkpoint.c src/guard.c)
 target_include_directories(gritcore PUBLIC src)
 target_link_libraries(gritcore PUBLIC PkgConfig::PETSC PkgConfig::HDF5 MPI::MPI_C m)
 target_compile_options(gritcore PRIVATE -Wall -Wextra -Wno-unused-parameter)

@@ -368,3 +368,36 @@ PetscErrorCode GritFluidDestroy(GritFluid *fl)
   PetscCall(DMDestroy(&fl->daf));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
+/* The fluid state a checkpoint saves and a restart restores: the pressure (also
+ * the warm start of the next solve), the node fields the forces are interpolated
+ * from between solves, and the solve-interval and monitor counters. A new fluid
+ * solver (e.g. the compressible TS) appends its Vecs and counters here; the
+ * checkpoint and the NaN guard loop over this list. */
+PetscErrorCode GritFluidGetState(GritFluid *fl, GritStateList *st)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscMemzero(st, sizeof(*st)));
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  st->vec[st->nvec] = fl->p; st->vname[st->nvec++] = "pressure";
+  st->vec[st->nvec] = fl->G; st->vname[st->nvec++] = "node_fields";
+  st->ival[st->nint] = &fl->next_solve; st->iname[st->nint++] = "next_solve";
+  st->ival[st->nint] = &fl->interval; st->iname[st->nint++] = "interval";
+  st->ival[st->nint] = &fl->nsolves; st->iname[st->nint++] = "nsolves";
+  st->ival[st->nint] = &fl->kspits; st->iname[st->nint++] = "kspits";
+  st->rval[st->nreal] = &fl->tau_min; st->rname[st->nreal++] = "tau_min";
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Drop the solvers' history, so that the next solve behaves as the first one of a
+ * run restarted here: a fresh pressure KSP (preconditioner built anew; the warm
+ * start p is state and kept), ghosted fields refreshed from the global ones. A
+ * time-stepping solver drops its history (e.g. BDF steps) here too. */
+PetscErrorCode GritFluidResetHistory(GritFluid *fl)
+{
+  PetscFunctionBeginUser;
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(GritPressureResetHistory(fl->P));
+  PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -8,6 +8,8 @@
  *   GritInit     -init_                   lattice, settle, flip, tags, packing cache
  *   GritOutput   -out_                    HDF5 snapshots + XDMF
  *   GritMonitor  -grit_monitor            progress lines
+ *   GritCheckpoint -checkpoint_, -grit_restart  checkpoints, restart, SIGTERM/SIGINT
+ *   GritGuard    -guard_                  blow-up guards, diagnostic snapshots
  * GritSim aggregates them; the time loop is GritSimStep().
  */
 #pragma once
@@ -208,6 +210,54 @@ typedef struct {
 extern GritLogIds GritLog;
 PetscErrorCode    GritLogRegister(void);
 
+/* ------------------------------------------------------------------ */
+/* Checkpoints and restart (-checkpoint_, -grit_restart; src/checkpoint.c) */
+typedef struct {
+  PetscInt       every;       /* steps between checkpoints, 0: off */
+  PetscReal      minutes;     /* wall-clock minutes between checkpoints, 0: off */
+  PetscInt       keep;        /* newest checkpoints kept */
+  PetscInt       check_every; /* steps between collective checks of signals and the wall clock */
+  PetscBool      on_signal;   /* SIGTERM/SIGINT: write a checkpoint and stop */
+  PetscBool      at_end;      /* also write one when the run ends */
+  char           dir[PETSC_MAX_PATH_LEN];
+  char           restart[PETSC_MAX_PATH_LEN]; /* -grit_restart FILE or DIR ('' : none) */
+  PetscBool      restarted;
+  PetscBool      opts_checked; /* solver options checked after the first solve of a restarted run */
+  PetscInt       nsolves0;
+  PetscLogDouble wall_last;
+  PetscInt       nwritten;
+  PetscInt       exit_code;   /* 128 + signal number after a signal stop, else 0 */
+  PetscReal      test_sleep;  /* hidden test option: sleep (s) inside the write of checkpoint number test_sleep_at */
+  PetscInt       test_sleep_at;
+} GritCheckpoint;
+
+/* ------------------------------------------------------------------ */
+/* Guards (-guard_; src/guard.c): every cause stops the run through GritGuardFail */
+typedef enum { GRIT_GUARD_NAN_GRAIN, GRIT_GUARD_OUTSIDE, GRIT_GUARD_OVERLAP, GRIT_GUARD_NAN_FIELD, GRIT_GUARD_COUNT, GRIT_GUARD_SOLVER, GRIT_GUARD_ERROR } GritGuardCause;
+extern const char *const GritGuardCauses[];
+typedef struct {
+  PetscReal max_overlap; /* abort above this overlap, fraction of d */
+  PetscInt  every;       /* steps between the collective grain/field checks */
+  PetscInt  nsolves;     /* fluid solves at the last field check */
+  PetscBool failed;      /* the diagnostic path ran already */
+  char      errmsg[1024];/* the message of the failure */
+  char      inject[32];  /* hidden test options: fault injected before step inject_step */
+  PetscInt  inject_step, inject_id;
+} GritGuard;
+
+/* Fluid state for checkpoints: the Vecs and counters a restart must restore
+ * (GritFluidGetState); a solver adds its own there, checkpoint.c loops over them. */
+#define GRIT_STATE_MAX 16
+typedef struct {
+  PetscInt    nvec, nint, nreal;
+  Vec         vec[GRIT_STATE_MAX];
+  const char *vname[GRIT_STATE_MAX];
+  PetscInt   *ival[GRIT_STATE_MAX];
+  const char *iname[GRIT_STATE_MAX];
+  PetscReal  *rval[GRIT_STATE_MAX];
+  const char *rname[GRIT_STATE_MAX];
+} GritStateList;
+
 typedef struct _n_GritSim *GritSim;
 struct _n_GritSim {
   MPI_Comm    comm;
@@ -222,6 +272,8 @@ struct _n_GritSim {
   GritMonitor mon;
   PetscReal   t, t_final;
   PetscInt    step, max_steps;
+  GritCheckpoint ck;
+  GritGuard      guard;
 };
 
 PetscErrorCode GritParamsSetFromOptions(GritParams *, MPI_Comm);
@@ -269,3 +321,32 @@ PetscErrorCode GritMkdirP(const char *dir);
 
 PetscErrorCode GritMonitorSetFromOptions(GritMonitor *, MPI_Comm);
 PetscErrorCode GritMonitorStep(GritSim, PetscBool force);
+
+/* an error handler that keeps the first message of an error (guards, failed writes) */
+typedef struct {
+  char           msg[1024];
+  PetscErrorCode code;
+  PetscBool      self; /* raised on one rank only */
+} GritErrRecord;
+PetscErrorCode GritErrRecordInit(GritErrRecord *);
+PetscErrorCode GritRecordErrorHandler(MPI_Comm, int, const char *, const char *, PetscErrorCode, PetscErrorType, const char *, void *);
+PetscErrorCode GritFreeBytes(const char *dir, PetscLogDouble *bytes); /* free space of the file system of dir, -1 if unknown */
+
+/* id-order scatter of per-grain data (io.c): owned order <-> a global Vec whose row k is grain k */
+PetscErrorCode GritGrainsToIdOrder(GritSim, PetscInt bs, const PetscReal *c0, const PetscReal *c1, Vec *glob);
+PetscErrorCode GritGrainsFromIdOrder(GritSim, Vec glob, PetscInt bs, PetscReal *c0, PetscReal *c1);
+
+PetscErrorCode GritCheckpointSetFromOptions(GritCheckpoint *, const GritOutput *, MPI_Comm);
+PetscErrorCode GritCheckpointPrepare(GritSim);                 /* checkpoint directory writable, signal handlers */
+PetscErrorCode GritCheckpointRestart(GritSim);                 /* the state of -grit_restart FILE|DIR */
+PetscErrorCode GritCheckpointWrite(GritSim, const char *reason);
+PetscErrorCode GritCheckpointStep(GritSim, PetscBool *stop);   /* in the time loop: due checkpoints, signals */
+PetscErrorCode GritCheckpointEnd(GritSim);                     /* at the end of the run */
+
+PetscErrorCode GritGuardSetFromOptions(GritGuard *, MPI_Comm);
+PetscErrorCode GritGuardStep(GritSim);                         /* one step under the guards */
+PetscErrorCode GritGuardCheck(GritSim);                        /* collective checks of grains and fields */
+PetscErrorCode GritGuardFail(GritSim, GritGuardCause, const char *detail); /* message, diag_<step>.h5, error */
+
+PetscErrorCode GritFluidGetState(GritFluid *, GritStateList *);
+PetscErrorCode GritFluidResetHistory(GritFluid *);

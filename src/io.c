@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <errno.h>
 #include <sys/stat.h>
+#include <sys/statvfs.h>
 
 /* mkdir -p on the calling rank; fails with a message naming the directory. */
 PetscErrorCode GritMkdirP(const char *dir)
@@ -22,6 +23,22 @@ PetscErrorCode GritMkdirP(const char *dir)
   }
   PetscCheck(!mkdir(buf, 0777) || errno == EEXIST, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "Cannot create directory %s: %s", buf, strerror(errno));
   PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFreeBytes(const char *dir, PetscLogDouble *bytes)
+{
+  struct statvfs s;
+  PetscFunctionBeginUser;
+  *bytes = statvfs(dir, &s) ? -1 : (PetscLogDouble)s.f_bavail * (PetscLogDouble)s.f_frsize;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Bytes of one snapshot (an estimate: datasets plus attributes and the options string). */
+static PetscLogDouble SnapshotBytes(GritSim sim)
+{
+  PetscLogDouble b = 16384 + sim->par.N * (5.0 * sizeof(PetscReal) + 3.0 * sizeof(PetscInt));
+  if (sim->fl.on) b += 8.0 * sizeof(PetscReal) * sim->dom.Mx * sim->dom.My;
+  return b;
 }
 
 PetscErrorCode GritOutputSetFromOptions(GritOutput *out, MPI_Comm comm)
@@ -44,8 +61,9 @@ PetscErrorCode GritOutputSetFromOptions(GritOutput *out, MPI_Comm comm)
 /* Create the output directory and prove it writable before any computing. */
 PetscErrorCode GritOutputPrepare(GritSim sim)
 {
-  GritOutput *out = &sim->out;
-  int         ok  = 1;
+  GritOutput    *out   = &sim->out;
+  int            ok    = 1;
+  PetscLogDouble freeb = -1;
   PetscFunctionBeginUser;
   if (!out->enabled) PetscFunctionReturn(PETSC_SUCCESS);
   if (!sim->dom.rank) {
@@ -59,44 +77,94 @@ PetscErrorCode GritOutputPrepare(GritSim sim)
       if (ierr) ok = 0;
     }
     PetscCall(PetscSNPrintf(probe, sizeof(probe), "%s/.grit-write-probe", out->dir));
-    f = fopen(probe, "w");
+    f = ok ? fopen(probe, "w") : NULL;
     if (!f || fputs("probe\n", f) < 0) ok = 0;
     if (f && fclose(f)) ok = 0;
     if (ok) remove(probe);
+    if (ok) PetscCall(GritFreeBytes(out->dir, &freeb));
   }
   PetscCallMPI(MPI_Bcast(&ok, 1, MPI_INT, 0, sim->comm));
+  PetscCallMPI(MPI_Bcast(&freeb, 1, MPI_DOUBLE, 0, sim->comm));
   PetscCheck(ok, sim->comm, PETSC_ERR_FILE_OPEN, "Output directory %s (-out_dir) is not writable", out->dir);
+  { /* room for the snapshots of the whole run? refuse if not even one fits, warn if not all */
+    const PetscLogDouble one = SnapshotBytes(sim);
+    PetscLogDouble       n   = 1;
+    if (out->interval > 0) n = PetscFloorReal(sim->t_final / out->interval) + 1;
+    else if (out->every > 0) {
+      PetscLogDouble steps = sim->t_final / sim->ct.dt;
+      if (sim->max_steps >= 0) steps = PetscMin(steps, (PetscLogDouble)sim->max_steps);
+      n = PetscFloorReal(steps / out->every) + 1;
+    }
+    PetscCheck(freeb < 0 || freeb >= one, sim->comm, PETSC_ERR_FILE_WRITE, "Output directory %s (-out_dir) has %.3g MB free, less than one snapshot (%.3g MB): free some space or choose another -out_dir", out->dir, freeb / 1e6, one / 1e6);
+    if (freeb >= 0 && freeb < n * one) PetscCall(PetscPrintf(sim->comm, "grit: WARNING: output directory %s has %.3g MB free, the %.0f snapshots of this run need about %.3g MB\n", out->dir, freeb / 1e6, (double)n, n * one / 1e6));
+  }
   out->next_t = 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The scatter between the owned grains (bs values each, owned order) and a global
+ * Vec in id order (row k holds grain k whatever the decomposition); loc is the
+ * owned-order sequential Vec. */
+static PetscErrorCode IdScatter(GritSim sim, PetscInt bs, Vec glob, Vec *loc, VecScatter *sc)
+{
+  GritGrains *g = &sim->gr;
+  IS          is;
+  PetscFunctionBeginUser;
+  PetscCall(VecCreateSeq(PETSC_COMM_SELF, bs * g->nown, loc));
+  PetscCall(ISCreateBlock(PETSC_COMM_SELF, bs, g->nown, g->in[GI_ID], PETSC_COPY_VALUES, &is));
+  PetscCall(VecScatterCreate(*loc, NULL, glob, is, sc));
+  PetscCall(ISDestroy(&is));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 /* A per-grain quantity (bs = 1 or 2 components, owned order) scattered into a
  * global Vec in id order: row k holds grain k whatever the decomposition. */
-static PetscErrorCode ById(GritSim sim, PetscInt bs, const PetscReal *c0, const PetscReal *c1, Vec *glob)
+PetscErrorCode GritGrainsToIdOrder(GritSim sim, PetscInt bs, const PetscReal *c0, const PetscReal *c1, Vec *glob)
 {
   GritGrains  *g = &sim->gr;
   Vec          loc;
-  IS           is;
   VecScatter   sc;
   PetscScalar *a;
   PetscFunctionBeginUser;
-  PetscCall(VecCreateSeq(PETSC_COMM_SELF, bs * g->nown, &loc));
+  PetscCall(VecCreate(sim->comm, glob));
+  PetscCall(VecSetSizes(*glob, PETSC_DECIDE, bs * sim->par.N));
+  PetscCall(VecSetBlockSize(*glob, bs));
+  PetscCall(VecSetType(*glob, VECMPI));
+  PetscCall(IdScatter(sim, bs, *glob, &loc, &sc));
   PetscCall(VecGetArray(loc, &a));
   for (PetscInt i = 0; i < g->nown; i++) {
     a[bs * i] = c0[i];
     if (bs == 2) a[bs * i + 1] = c1[i];
   }
   PetscCall(VecRestoreArray(loc, &a));
-  PetscCall(VecCreate(sim->comm, glob));
-  PetscCall(VecSetSizes(*glob, PETSC_DECIDE, bs * sim->par.N));
-  PetscCall(VecSetBlockSize(*glob, bs));
-  PetscCall(VecSetType(*glob, VECMPI));
-  PetscCall(ISCreateBlock(PETSC_COMM_SELF, bs, g->nown, g->in[GI_ID], PETSC_COPY_VALUES, &is));
-  PetscCall(VecScatterCreate(loc, NULL, *glob, is, &sc));
   PetscCall(VecScatterBegin(sc, loc, *glob, INSERT_VALUES, SCATTER_FORWARD));
   PetscCall(VecScatterEnd(sc, loc, *glob, INSERT_VALUES, SCATTER_FORWARD));
   PetscCall(VecScatterDestroy(&sc));
-  PetscCall(ISDestroy(&is));
+  PetscCall(VecDestroy(&loc));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The reverse: the owned grains take their rows of an id-ordered global Vec (bs*N entries). */
+PetscErrorCode GritGrainsFromIdOrder(GritSim sim, Vec glob, PetscInt bs, PetscReal *c0, PetscReal *c1)
+{
+  GritGrains        *g = &sim->gr;
+  Vec                loc;
+  VecScatter         sc;
+  const PetscScalar *a;
+  PetscInt           n;
+  PetscFunctionBeginUser;
+  PetscCall(VecGetSize(glob, &n));
+  PetscCheck(n == bs * sim->par.N, sim->comm, PETSC_ERR_ARG_SIZ, "Id-ordered vector of size %" PetscInt_FMT ", expected %" PetscInt_FMT, n, bs * sim->par.N);
+  PetscCall(IdScatter(sim, bs, glob, &loc, &sc));
+  PetscCall(VecScatterBegin(sc, glob, loc, INSERT_VALUES, SCATTER_REVERSE));
+  PetscCall(VecScatterEnd(sc, glob, loc, INSERT_VALUES, SCATTER_REVERSE));
+  PetscCall(VecGetArrayRead(loc, &a));
+  for (PetscInt i = 0; i < g->nown; i++) {
+    c0[i] = PetscRealPart(a[bs * i]);
+    if (bs == 2) c1[i] = PetscRealPart(a[bs * i + 1]);
+  }
+  PetscCall(VecRestoreArrayRead(loc, &a));
+  PetscCall(VecScatterDestroy(&sc));
   PetscCall(VecDestroy(&loc));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -105,7 +173,7 @@ static PetscErrorCode WriteReal(GritSim sim, PetscViewer v, const char *name, Pe
 {
   Vec glob;
   PetscFunctionBeginUser;
-  PetscCall(ById(sim, bs, c0, c1, &glob));
+  PetscCall(GritGrainsToIdOrder(sim, bs, c0, c1, &glob));
   PetscCall(PetscObjectSetName((PetscObject)glob, name));
   PetscCall(VecView(glob, v));
   PetscCall(VecDestroy(&glob));
@@ -124,7 +192,7 @@ static PetscErrorCode WriteInt(GritSim sim, PetscViewer v, const char *name, con
   PetscFunctionBeginUser;
   PetscCall(PetscMalloc1(g->nown + 1, &r));
   for (PetscInt i = 0; i < g->nown; i++) r[i] = (PetscReal)c[i];
-  PetscCall(ById(sim, 1, r, NULL, &glob));
+  PetscCall(GritGrainsToIdOrder(sim, 1, r, NULL, &glob));
   PetscCall(PetscFree(r));
   PetscCall(VecGetLocalSize(glob, &n));
   PetscCall(PetscMalloc1(n, &vals));
@@ -233,6 +301,11 @@ static PetscErrorCode WriteXdmf(GritSim sim)
     fprintf(f, "   </Grid>\n");
   }
   fprintf(f, "  </Grid>\n </Domain>\n</Xdmf>\n");
+  if (ferror(f)) {
+    fclose(f);
+    remove(tmp);
+    SETERRQ(PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Error writing %s (disk full?); the previous snapshots.xmf is intact", tmp);
+  }
   PetscCheck(!fclose(f), PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Error writing %s", tmp);
   PetscCheck(!rename(tmp, path), PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Could not rename %s to %s", tmp, path);
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -251,7 +324,24 @@ PetscErrorCode GritOutputMaybeWrite(GritSim sim)
     while (out->next_t <= sim->t + 0.5 * sim->ct.dt) out->next_t += out->interval;
   PetscCall(PetscLogStagePush(GritLog.io));
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/snap_%05" PetscInt_FMT ".h5", out->dir, out->count));
-  PetscCall(GritOutputWriteSnapshot(sim, path, NULL));
+  { /* a failed write (disk full, ...) stops the run with a clear message; earlier output stays intact */
+    GritErrRecord  rec;
+    PetscErrorCode ierr;
+    PetscCall(GritErrRecordInit(&rec));
+    PetscCall(PetscPushErrorHandler(GritRecordErrorHandler, &rec));
+    ierr = GritOutputWriteSnapshot(sim, path, NULL);
+    PetscCall(PetscPopErrorHandler());
+    if (ierr) {
+      char           tmp[PETSC_MAX_PATH_LEN + 8];
+      PetscLogDouble freeb = -1;
+      PetscCall(PetscSNPrintf(tmp, sizeof(tmp), "%s.tmp", path));
+      if (!sim->dom.rank) {
+        remove(tmp);
+        PetscCall(GritFreeBytes(out->dir, &freeb));
+      }
+      SETERRQ(sim->comm, PETSC_ERR_FILE_WRITE, "Could not write snapshot %s at step %" PetscInt_FMT ", t = %g s (%.3g MB free in -out_dir %s); the earlier snapshots and snapshots.xmf are intact: %s", path, sim->step, (double)sim->t, freeb / 1e6, out->dir, rec.msg);
+    }
+  }
   if (out->count >= out->timescap) {
     PetscReal *t;
     out->timescap = PetscMax(16, 2 * out->timescap);

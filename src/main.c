@@ -7,6 +7,7 @@ static const char help[] = "grit: grains falling through a fluid in a Hele-Shaw 
 int main(int argc, char **argv)
 {
   GritSim   sim;
+  int       code;
   PetscBool help_only, check_only = PETSC_FALSE;
   PetscFunctionBeginUser;
   PetscCall(PetscInitialize(&argc, &argv, NULL, help));
@@ -31,7 +32,8 @@ int main(int argc, char **argv)
   PetscCall(GritSimSetUp(sim));
   PetscCall(GritSimView(sim, PETSC_VIEWER_STDOUT_WORLD));
   PetscCall(GritSimRun(sim));
+  code = (int)sim->ck.exit_code; /* 128 + signal after a SIGTERM/SIGINT checkpoint */
   PetscCall(GritSimDestroy(&sim));
   PetscCall(PetscFinalize());
-  return 0;
+  return code;
 }

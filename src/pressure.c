@@ -433,3 +433,28 @@ PetscErrorCode GritPressureDestroy(GritPressure *P)
   PetscCall(PetscFree(*P));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
+/* Forget the solver history: afterwards the next solve behaves exactly as the first
+ * solve after GritPressureCreate (a restarted run). A re-setup of the same PC is not
+ * enough: GAMG draws its eigenvalue-estimate vectors from a PetscRandom whose state
+ * advances with every set-up, so a fresh object is built (same options) and swapped
+ * in; the statistics are kept. */
+PetscErrorCode GritPressureResetHistory(GritPressure P)
+{
+  GritPressure           Q;
+  struct _n_GritPressure old = *P;
+  PetscFunctionBeginUser;
+  PetscCall(GritPressureCreate(P->da, P->hx, P->hy, &Q));
+  *P         = *Q;
+  P->ncoef   = old.ncoef;
+  P->nsetups = old.nsetups;
+  P->nsolves = old.nsolves;
+  PetscCall(PetscFree(Q));
+  PetscCall(KSPDestroy(&old.ksp));
+  PetscCall(MatNullSpaceDestroy(&old.nsp));
+  PetscCall(MatDestroy(&old.A));
+  PetscCall(VecDestroy(&old.b));
+  PetscCall(VecDestroy(&old.r));
+  PetscCall(DMDestroy(&old.da));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

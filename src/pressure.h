@@ -35,3 +35,4 @@ PetscErrorCode GritPressureSetUp(GritPressure P);            /* build the precon
 PetscErrorCode GritPressureGetKSP(GritPressure P, KSP *ksp); /* the KSP (prefix pressure_), for tuning and tests */
 PetscErrorCode GritPressureGetScale(GritPressure P, PetscReal *cscale); /* the row scale: matrix stored as A / cscale */
 PetscErrorCode GritPressureSetReuse(GritPressure P, PetscInt n);       /* as -pressure_reuse_pc n (>= 1) */
+PetscErrorCode GritPressureResetHistory(GritPressure P);             /* the next solve behaves as the first after Create */

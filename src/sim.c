@@ -71,6 +71,8 @@ PetscErrorCode GritSimSetFromOptions(GritSim sim)
   PetscCall(GritInitSetFromOptions(&sim->init, sim->comm));
   PetscCall(GritOutputSetFromOptions(&sim->out, sim->comm));
   PetscCall(GritMonitorSetFromOptions(&sim->mon, sim->comm));
+  PetscCall(GritCheckpointSetFromOptions(&sim->ck, &sim->out, sim->comm));
+  PetscCall(GritGuardSetFromOptions(&sim->guard, sim->comm));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -104,7 +106,7 @@ PetscErrorCode GritCheckUnusedOptions(MPI_Comm comm, PetscBool ours_only)
 {
   /* grit's own prefixes: checked before any work; solver options (-pressure_ksp_*,
      monitors) are read lazily by PETSc and checked after the first step */
-  const char *ours[] = {"cell_", "grain_", "fluid_", "dem_", "init_", "out_", "grit_", "plate_", "grid_", NULL};
+  const char *ours[] = {"cell_", "grain_", "fluid_", "dem_", "init_", "out_", "grit_", "plate_", "grid_", "checkpoint_", "guard_", NULL};
   PetscBool strict = PETSC_FALSE;
   PetscInt  n;
   char    **names, **values;
@@ -182,11 +184,15 @@ PetscErrorCode GritSimSetUp(GritSim sim)
 {
   PetscFunctionBeginUser;
   PetscCall(GritSimSetUpModules(sim));
-  PetscCall(GritInitApply(sim));
-  PetscCall(GritSimCheckGrains(sim));
-  PetscCall(GritSimPrime(sim));
-  PetscCall(GritCheckUnusedOptions(sim->comm, PETSC_FALSE)); /* and the solvers theirs */
-  PetscCall(GritOutputPrepare(sim));
+  PetscCall(GritOutputPrepare(sim)); /* before any compute (settling is compute) */
+  PetscCall(GritCheckpointPrepare(sim));
+  if (sim->ck.restart[0]) PetscCall(GritCheckpointRestart(sim)); /* solver options are checked after its first solve */
+  else {
+    PetscCall(GritInitApply(sim));
+    PetscCall(GritSimCheckGrains(sim));
+    PetscCall(GritSimPrime(sim));
+    PetscCall(GritCheckUnusedOptions(sim->comm, PETSC_FALSE)); /* and the solvers theirs */
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -291,7 +297,7 @@ static inline __attribute__((always_inline)) PetscReal KickDriftKernel(GritGrain
     if (FR) Limit(&vpx[i], &vpy[i], hdt * fc[i] * minv[i]);
     {
       const PetscReal dx = x[i] - x0[i], dy = y[i] - y0[i], d2 = dx * dx + dy * dy;
-      maxd2 = d2 > maxd2 ? d2 : maxd2;
+      maxd2 = (d2 > maxd2 || d2 != d2) ? d2 : maxd2; /* a NaN stays: the guard sees it */
     }
   }
   return maxd2;
@@ -326,7 +332,7 @@ PetscErrorCode GritSimStep(GritSim sim)
   maxd2 = sim->pl.on ? KickDriftKernel(g, dt, 1) : KickDriftKernel(g, dt, 0);
   PetscCall(PetscLogEventEnd(GritLog.integrate, 0, 0, 0, 0));
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &maxd2, 1, MPIU_REAL, MPIU_MAX, sim->comm));
-  PetscCheck(!PetscIsInfOrNanReal(maxd2), sim->comm, PETSC_ERR_FP, "NaN or Inf grain position at step %" PetscInt_FMT ", t = %g s", sim->step, (double)sim->t);
+  if (PetscIsInfOrNanReal(maxd2)) PetscCall(GritGuardFail(sim, GRIT_GUARD_NAN_GRAIN, "non-finite position after the drift"));
   if (maxd2 > 0.25 * ct->skin * ct->skin) PetscCall(GritSimRebuild(sim));
   else PetscCall(GritDomainGhostsRefresh(&sim->dom, g));
   sim->par.floor_y = sim->par.floor_v * (sim->t + dt); /* forces at t + dt */
@@ -345,8 +351,10 @@ PetscErrorCode GritSimRun(GritSim sim)
   PetscCall(PetscLogStagePush(GritLog.run));
   PetscCall(PetscTime(&sim->mon.wall0));
   sim->mon.step0 = sim->step;
-  sim->ct.maxov  = 0;
-  PetscCall(GritOutputMaybeWrite(sim));
+  if (!sim->ck.restarted) { /* a restarted run keeps its counters and wrote this snapshot already */
+    sim->ct.maxov = 0;
+    PetscCall(GritOutputMaybeWrite(sim));
+  }
   PetscCall(GritMonitorStep(sim, PETSC_TRUE));
   sim->mon.wallw = sim->mon.wall0;
   while (sim->t < sim->t_final - 0.5 * sim->ct.dt && (sim->max_steps < 0 || sim->step < sim->max_steps)) {
@@ -354,10 +362,14 @@ PetscErrorCode GritSimRun(GritSim sim)
       PetscCallMPI(MPI_Barrier(sim->comm));
       PetscCall(PetscTime(&sim->mon.wallw));
     }
-    PetscCall(GritSimStep(sim));
+    PetscBool stop;
+    PetscCall(GritGuardStep(sim)); /* GritSimStep, then the guards (guard.c) */
     PetscCall(GritOutputMaybeWrite(sim));
     PetscCall(GritMonitorStep(sim, PETSC_FALSE));
+    PetscCall(GritCheckpointStep(sim, &stop)); /* checkpoints due, SIGTERM/SIGINT (checkpoint.c) */
+    if (stop) break;
   }
+  PetscCall(GritCheckpointEnd(sim));
   PetscCall(GritMonitorStep(sim, PETSC_TRUE));
   PetscCall(PetscLogStagePop());
   {

@@ -249,9 +249,224 @@ def case_badoptions(args):
         print(f"badoptions: {' '.join(extra)} -> exit {p.returncode}, names {name}, output untouched")
 
 
+# ---------------------------------------------------------------- reliability (docs/reliability.md)
+# A water/glycerol-like coupled scene that exercises every piece of state: fluid
+# (pressure, node fields, solve interval), plate friction (friction cap), added mass
+# (inverse inertial mass), PC reuse (solver history).
+REL = ["-cell_width", "0.005", "-cell_height", "0.008", "-grain_count", "1500", "-grain_impact_velocity", "0.3",
+       "-init_settle_time", "0.02", "-fluid_model", "darcy", "-fluid_viscosity", "2.26e-3",
+       "-fluid_density", "1065", "-grain_density", "2500", "-fluid_added_mass", "-fluid_plate_drag", "-plate_friction", "0.3",
+       "-fluid_solve_every", "10", "-pressure_reuse_pc", "5", "-pressure_ksp_rtol", "1e-10", "-dem_t_final", "1"]
+
+
+def rel_opts(base, steps=600):
+    return REL + ["-init_cache_dir", os.path.join(base, "cache"), "-dem_max_steps", str(steps), "-out_every", "100"]
+
+
+def snap_diff(fa, fb):
+    """largest differences of two snapshots: position / d, velocity (m/s), pressure / range, solid fraction"""
+    with h5py.File(fa, "r") as A, h5py.File(fb, "r") as B:
+        assert A.attrs["step"] == B.attrs["step"], (fa, fb)
+        dm = A.attrs["grain_diameter"]
+        out = {"position/d": float(np.max(np.abs(A["grains/position"][()] - B["grains/position"][()]))) / dm,
+               "velocity": float(np.max(np.abs(A["grains/velocity"][()] - B["grains/velocity"][()])))}
+        if "fields" in A:
+            Pa, Pb = A["fields/pressure"][()], B["fields/pressure"][()]
+            out["pressure/range"] = float(np.max(np.abs(Pa - Pb))) / (float(np.ptp(Pa)) or 1.0)
+            out["solid_fraction"] = float(np.max(np.abs(A["fields/solid_fraction"][()] - B["fields/solid_fraction"][()])))
+        return out
+
+
+def after(d, step):
+    return [s for s in snaps(d) if h5py.File(s, "r").attrs["step"] > step]
+
+
+def case_restart(args):
+    """Restart from a checkpoint. Same rank count (1 and 2): every later snapshot
+    bit-identical to the uninterrupted run (tolerance 0: the writing run rebuilds
+    its lists and makes its KSP fresh after each checkpoint, as the restarted run
+    starts). Other rank count (2 -> 1, 1 -> 2): the tolerance of fluid_parallel,
+    whose derivation holds here (rtol 1e-10; 350 steps after the restart, fewer than
+    its 400): position 1e-9 d, pressure 1e-8 of its range, solid fraction 1e-12.
+    Incompatible checkpoints are refused naming what differs."""
+    base = os.path.join(args.workdir, "restart")
+    shutil.rmtree(base, ignore_errors=True)
+    ck = ["-checkpoint_every", "250", "-checkpoint_keep", "3"]
+    for n in (1, 2):
+        run(args, n, rel_opts(base) + ck + ["-out_dir", f"{base}/full{n}"])
+    for n in (1, 2):
+        src = f"{base}/full{n}/checkpoints/ckpt_000000250.h5"
+        for m in (1, 2):
+            d = f"{base}/from{n}on{m}"
+            p = run(args, m, rel_opts(base) + ck + ["-out_dir", d, "-grit_restart", src])
+            assert f"written on {n} ranks, now {m}" in p.stdout, p.stdout
+            later_ref, later = after(f"{base}/full{n}", 250), snaps(d)
+            assert len(later) == len(later_ref) == 4, (later, later_ref)
+            worst = {}
+            for fa, fb in zip(later_ref, later):
+                for k, v in snap_diff(fa, fb).items():
+                    worst[k] = max(worst.get(k, 0), v)
+            print(f"restart: checkpoint of {n} rank(s) continued on {m}: max differences " + ", ".join(f"{k} {v:.2e}" for k, v in worst.items()))
+            if n == m:
+                assert all(v == 0 for v in worst.values()), f"restart on the same rank count must be bit-identical: {worst}"
+            else:
+                assert worst["position/d"] < 1e-9 and worst["pressure/range"] < 1e-8 and worst["solid_fraction"] < 1e-12, worst
+            # the XDMF index lists the snapshots of before and after the restart
+            with open(f"{d}/snapshots.xmf") as f:
+                assert f.read().count("<Time ") == 7
+    # the checkpoint written after the restart equals the uninterrupted run's (all datasets)
+    with h5py.File(f"{base}/full2/checkpoints/ckpt_000000500.h5") as A, h5py.File(f"{base}/from2on2/checkpoints/ckpt_000000500.h5") as B:
+        for grp in ("grains", "fluid"):
+            for k in A[grp]:
+                assert np.array_equal(A[grp][k][()], B[grp][k][()]), f"checkpoint 500: {grp}/{k} differs"
+    # refusals, each naming what differs
+    src = f"{base}/full2/checkpoints/ckpt_000000500.h5"
+    bad = [(["-grain_count", "1400"], "-grain_count"), (["-fluid_viscosity", "1e-3"], "-fluid_viscosity"),
+           (["-fluid_model", "none"], "-fluid_model"), (["-cell_width", "0.006"], "-cell_width"),
+           (["-plate_friction", "0"], "-plate_friction")]
+    for extra, name in bad:
+        p = run(args, 1, rel_opts(base) + extra + ["-out_dir", f"{base}/bad", "-grit_restart", src], expect_ok=False)
+        assert p.returncode != 0 and "does not belong to this scene" in p.stdout and name in p.stdout, p.stdout[-3000:]
+        print(f"restart: {' '.join(extra)} refused, naming {name}")
+    p = run(args, 1, rel_opts(base) + ["-out_dir", f"{base}/bad", "-grit_restart", snaps(f"{base}/full2")[0]], expect_ok=False)
+    assert p.returncode != 0 and "is not a grit checkpoint" in p.stdout, p.stdout[-2000:]
+    with h5py.File(f"{base}/bad-version.h5", "w") as f:
+        pass
+    shutil.copy(src, f"{base}/bad-version.h5")
+    with h5py.File(f"{base}/bad-version.h5", "r+") as f:
+        f.attrs["grit_version"] = np.bytes_("0.0.9")
+    p = run(args, 1, rel_opts(base) + ["-out_dir", f"{base}/bad", "-grit_restart", f"{base}/bad-version.h5"], expect_ok=False)
+    assert p.returncode != 0 and "grit version" in p.stdout, p.stdout[-2000:]
+    print("restart: a snapshot and a checkpoint of another grit version are refused")
+
+
+def children(pid):
+    """pids whose parent is pid (the ranks under mpiexec)"""
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    if int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        out.append(int(d))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def start(args, n, opts):
+    cmd = ([args.mpiexec, "-n", str(n)] if n > 1 else []) + [args.grit] + opts
+    return subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def wait_for(p, text, timeout=300):
+    """read p's output until a line contains text; returns the output so far"""
+    import time
+    seen, t0 = [], time.time()
+    for line in p.stdout:
+        seen.append(line)
+        if text in line:
+            return "".join(seen)
+        assert time.time() - t0 < timeout, "timeout waiting for " + text
+    raise SystemExit("FAILED: the run ended before printing " + repr(text) + ":\n" + "".join(seen)[-3000:])
+
+
+def case_crash(args):
+    """SIGKILL while a checkpoint is being written (the hidden -checkpoint_test_sleep makes
+    the write stop with its temporary file open): the previous checkpoint stays intact, the
+    partial one is never under a checkpoint name, and a restart from the directory picks
+    the previous one and reproduces the uninterrupted run bit for bit."""
+    import signal
+    base = os.path.join(args.workdir, "crash")
+    shutil.rmtree(base, ignore_errors=True)
+    ck = ["-checkpoint_every", "200"]
+    run(args, 2, rel_opts(base) + ck + ["-out_dir", f"{base}/full"])
+    p = start(args, 2, rel_opts(base) + ck + ["-out_dir", f"{base}/killed", "-checkpoint_test_sleep", "120", "-checkpoint_test_sleep_at", "2"])
+    wait_for(p, "sleeping")
+    ranks = children(p.pid)
+    assert len(ranks) == 2, ranks
+    for r in ranks:
+        os.kill(r, signal.SIGKILL)
+    p.wait(timeout=60)
+    cdir = f"{base}/killed/checkpoints"
+    names = sorted(os.listdir(cdir))
+    print(f"crash: after SIGKILL of both ranks: {names}")
+    assert names == ["ckpt_000000200.h5", "ckpt_000000400.h5.tmp"], names
+    with h5py.File(f"{cdir}/ckpt_000000200.h5", "r") as f:
+        assert f.attrs["checkpoint_complete"] == 1 and f["grains/x"].shape == (1500,)
+    q = run(args, 2, rel_opts(base) + ck + ["-out_dir", f"{base}/killed", "-grit_restart", cdir])
+    assert "ckpt_000000200.h5 at step 200" in q.stdout, q.stdout
+    for fa, fb in zip(after(f"{base}/full", 200), after(f"{base}/killed", 200)):
+        d = snap_diff(fa, fb)
+        assert all(v == 0 for v in d.values()), (fa, d)
+    print("crash: the previous checkpoint restarted and reproduced the uninterrupted run bit for bit")
+
+
+def case_signals(args):
+    """SIGTERM to one rank of a 2-rank run and SIGINT to a 1-rank run: the flag is read
+    collectively, a checkpoint is written, the run stops with exit status 128 + signal,
+    and the checkpoint restarts to the end of the run with every grain present once."""
+    import signal
+    base = os.path.join(args.workdir, "signals")
+    shutil.rmtree(base, ignore_errors=True)
+    for n, sig, name in ((2, signal.SIGTERM, "SIGTERM"), (1, signal.SIGINT, "SIGINT")):
+        d = f"{base}/{name}"
+        opts = rel_opts(base, 3000) + ["-out_dir", d, "-grit_monitor", "-grit_monitor_every", "100"]
+        p = start(args, n, opts)
+        wait_for(p, "grit: step      200")
+        target = children(p.pid)[-1] if n > 1 else p.pid
+        os.kill(target, sig)
+        out = p.communicate(timeout=300)[0]
+        print(f"signals: {name} -> exit {p.returncode}: " + " | ".join(l for l in out.splitlines() if "caught" in l or "stopped" in l))
+        assert p.returncode == 128 + sig, (p.returncode, out[-3000:])
+        assert f"caught {name}" in out and "continue with -grit_restart" in out, out[-3000:]
+        q = run(args, n, opts + ["-grit_restart", f"{d}/checkpoints"])
+        assert "grit: done: 3000 steps" in q.stdout, q.stdout[-2000:]
+        last, _ = load(snaps(d)[-1])
+        assert np.array_equal(np.sort(last["id"].ravel()), np.arange(1500)), "grains lost or duplicated"
+
+
+def guard_run(args, base, n, extra, fluid=True):
+    opts = (rel_opts(base, 400) if fluid else [o for o in rel_opts(base, 400)]) + ["-out_dir", f"{base}/out"] + extra
+    shutil.rmtree(f"{base}/out", ignore_errors=True)
+    p = run(args, n, opts, expect_ok=False)
+    return p
+
+
+def case_guards(args):
+    """Each guard cause stops the run with exit != 0, a message naming the cause, the
+    step, the time and the grain or node, and a readable diagnostic snapshot diag_<step>.h5."""
+    import re
+    base = os.path.join(args.workdir, "guards")
+    shutil.rmtree(base, ignore_errors=True)
+    cases = [
+        (2, ["-guard_test_inject", "nan_position", "-guard_test_step", "150", "-guard_test_id", "7"], "NaN or Inf in a grain", "grain 7:", 150),
+        (1, ["-guard_test_inject", "nan_velocity", "-guard_test_step", "120", "-guard_test_id", "11"], "NaN or Inf in a grain", "grain 11:", 120),
+        (2, ["-guard_test_inject", "outside", "-guard_test_step", "90", "-guard_test_id", "1200"], "grain outside the cell", "grain 1200:", 90),
+        (2, ["-guard_test_inject", "drop_grain", "-guard_test_step", "60"], "grain count changed", "is lost", 59),
+        (2, ["-guard_test_inject", "nan_field", "-guard_test_step", "70"], "NaN or Inf in a fluid field", "field 'pressure' at node", 70),
+        (2, ["-guard_max_overlap", "0.0003"], "overlap beyond -guard_max_overlap", "overlap by", None),
+        (2, ["-pressure_ksp_max_it", "2", "-pressure_ksp_rtol", "1e-12"], "solver diverged", "Pressure solve did not converge", None),
+    ]
+    for n, extra, cause, who, step in cases:
+        p = guard_run(args, base, n, extra)
+        line = next((l for l in p.stdout.splitlines() if l.startswith("grit: GUARD:")), None)
+        assert p.returncode != 0 and line, (extra, p.returncode, p.stdout[-3000:])
+        m = re.search(r"at step (\d+), t = (\S+) s", line)
+        assert cause in line and who in line and m, (cause, who, line)
+        if step is not None:
+            assert int(m.group(1)) == step, (step, line)
+        diag = f"{base}/out/diag_{int(m.group(1)):05d}.h5"
+        assert f"diagnostic snapshot {diag}" in line, line
+        with h5py.File(diag, "r") as f:
+            assert f.attrs["step"] == int(m.group(1)) and f["grains/position"].shape[0] == 1500
+        print(f"guards: {' '.join(extra)} ({n} ranks) -> exit {p.returncode}: {line[:230]}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions", "fluid_parallel", "scenes", "cache"])
+    ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions", "fluid_parallel", "scenes", "cache",
+                                     "restart", "crash", "signals", "guards", "diskfull"])
     ap.add_argument("--grit", required=True)
     ap.add_argument("--mpiexec", default="mpiexec")
     ap.add_argument("--workdir", default="test-work")
