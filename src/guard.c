@@ -241,6 +241,7 @@ PetscErrorCode GritGuardFail(GritSim sim, GritGuardCause cause, const char *deta
   }
   PetscCall(PetscSNPrintf(gd->errmsg, sizeof(gd->errmsg), "grit: GUARD: %s at step %" PetscInt_FMT ", t = %.9g s%s%s%s%s%s%s; %s", GritGuardCauses[cause], sim->step, (double)sim->t, where[0] ? ": " : "", where, detail && detail[0] ? ": " : "", detail ? detail : "", census[0] ? "; census: " : "", census, diag));
   PetscCall(PetscPrintf(sim->comm, "%s\n", gd->errmsg));
+  if (!sim->dom.rank) fflush(PETSC_STDOUT);
   SETERRQ(sim->comm, cause == GRIT_GUARD_SOLVER ? PETSC_ERR_NOT_CONVERGED : (cause == GRIT_GUARD_NAN_GRAIN || cause == GRIT_GUARD_NAN_FIELD) ? PETSC_ERR_FP : PETSC_ERR_PLIB, "Run stopped by a guard: %s", gd->errmsg + 13);
 }
 
@@ -318,7 +319,7 @@ static PetscErrorCode Inject(GritSim sim, PetscBool after)
     }
   } else {
     PetscCall(PetscStrcmp(gd->inject, "nan_velocity", &is));
-    if (is) PetscCall(InjectOwned(sim, GR_VY, PETSC_INFINITY));
+    if (is) PetscCall(InjectOwned(sim, GR_VY, (PetscReal)INFINITY));
     PetscCall(PetscStrcmp(gd->inject, "outside", &is));
     if (is) PetscCall(InjectOwned(sim, GR_X, 1.5 * sim->par.W));
     PetscCall(PetscStrcmp(gd->inject, "nan_field", &is));
@@ -351,7 +352,7 @@ PetscErrorCode GritGuardStep(GritSim sim)
   if (!ierr) ierr = GritSimStep(sim);
   PetscCall(PetscPopErrorHandler());
   if (ierr) {
-    if (gd->failed) SETERRQ(sim->comm, ierr, "%s", gd->errmsg); /* GritGuardFail ran inside the step */
+    if (gd->failed) SETERRQ(sim->comm, ierr, "Run stopped by a guard: %s", gd->errmsg + 13); /* GritGuardFail ran inside the step */
     if (rec.self && sim->dom.size > 1) {
       /* raised on one rank only: the others cannot join a collective diagnostic */
       PetscCall(PetscPrintf(PETSC_COMM_SELF, "grit: GUARD: error on rank %d at step %" PetscInt_FMT ", t = %.9g s: %s; no diagnostic snapshot (the error was not collective); aborting\n", (int)sim->dom.rank, sim->step, (double)sim->t, rec.msg));

@@ -331,6 +331,8 @@ PetscErrorCode GritSimStep(GritSim sim)
   PetscCall(PetscLogEventBegin(GritLog.integrate, 0, 0, 0, 0));
   maxd2 = sim->pl.on ? KickDriftKernel(g, dt, 1) : KickDriftKernel(g, dt, 0);
   PetscCall(PetscLogEventEnd(GritLog.integrate, 0, 0, 0, 0));
+
+  if (maxd2 != maxd2) maxd2 = (PetscReal)INFINITY; /* MPI_MAX of a NaN may differ between ranks; of Inf it does not */
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &maxd2, 1, MPIU_REAL, MPIU_MAX, sim->comm));
   if (PetscIsInfOrNanReal(maxd2)) PetscCall(GritGuardFail(sim, GRIT_GUARD_NAN_GRAIN, "non-finite position after the drift"));
   if (maxd2 > 0.25 * ct->skin * ct->skin) PetscCall(GritSimRebuild(sim));

@@ -426,11 +426,11 @@ def case_signals(args):
         assert np.array_equal(np.sort(last["id"].ravel()), np.arange(1500)), "grains lost or duplicated"
 
 
-def guard_run(args, base, n, extra, fluid=True):
-    opts = (rel_opts(base, 400) if fluid else [o for o in rel_opts(base, 400)]) + ["-out_dir", f"{base}/out"] + extra
+def guard_run(args, base, n, extra):
+    """a run expected to stop; stdout (grit's messages) apart from stderr (PETSc's traceback)"""
     shutil.rmtree(f"{base}/out", ignore_errors=True)
-    p = run(args, n, opts, expect_ok=False)
-    return p
+    cmd = ([args.mpiexec, "-n", str(n)] if n > 1 else []) + [args.grit] + rel_opts(base, 400) + ["-out_dir", f"{base}/out"] + extra
+    return subprocess.run(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=600)
 
 
 def case_guards(args):
@@ -440,7 +440,7 @@ def case_guards(args):
     base = os.path.join(args.workdir, "guards")
     shutil.rmtree(base, ignore_errors=True)
     cases = [
-        (2, ["-guard_test_inject", "nan_position", "-guard_test_step", "150", "-guard_test_id", "7"], "NaN or Inf in a grain", "grain 7:", 150),
+        (2, ["-guard_test_inject", "nan_position", "-guard_test_step", "150", "-guard_test_id", "7"], "NaN or Inf in a grain", "grain 7:", 149),
         (1, ["-guard_test_inject", "nan_velocity", "-guard_test_step", "120", "-guard_test_id", "11"], "NaN or Inf in a grain", "grain 11:", 120),
         (2, ["-guard_test_inject", "outside", "-guard_test_step", "90", "-guard_test_id", "1200"], "grain outside the cell", "grain 1200:", 90),
         (2, ["-guard_test_inject", "drop_grain", "-guard_test_step", "60"], "grain count changed", "is lost", 59),
@@ -451,7 +451,8 @@ def case_guards(args):
     for n, extra, cause, who, step in cases:
         p = guard_run(args, base, n, extra)
         line = next((l for l in p.stdout.splitlines() if l.startswith("grit: GUARD:")), None)
-        assert p.returncode != 0 and line, (extra, p.returncode, p.stdout[-3000:])
+        assert p.returncode != 0 and line, (extra, p.returncode, p.stdout[-3000:], p.stderr[-3000:])
+        assert "Run stopped by a guard" in p.stderr, p.stderr[-3000:]
         m = re.search(r"at step (\d+), t = (\S+) s", line)
         assert cause in line and who in line and m, (cause, who, line)
         if step is not None:
