@@ -114,7 +114,8 @@ PetscErrorCode GritCheckpointPrepare(GritSim sim)
     sa.sa_flags = SA_RESTART;
     PetscCheck(!sigaction(SIGTERM, &sa, NULL) && !sigaction(SIGINT, &sa, NULL), PETSC_COMM_SELF, PETSC_ERR_SYS, "Cannot install the SIGTERM/SIGINT handlers: %s", strerror(errno));
   }
-  if (!(ck->every > 0 || ck->minutes > 0 || ck->on_signal || ck->at_end)) PetscFunctionReturn(PETSC_SUCCESS);
+  /* periodic checkpoints: prove the directory now; a signal checkpoint alone creates it when needed */
+  if (!(ck->every > 0 || ck->minutes > 0 || ck->at_end)) PetscFunctionReturn(PETSC_SUCCESS);
   if (!sim->dom.rank) {
     PetscErrorCode ierr;
     char           probe[PETSC_MAX_PATH_LEN];
@@ -360,7 +361,9 @@ PetscErrorCode GritCheckpointWrite(GritSim sim, const char *reason)
   PetscCall(PetscSNPrintf(tmp, sizeof(tmp), "%s.tmp", path));
   PetscCall(GritErrRecordInit(&rec));
   PetscCall(PetscPushErrorHandler(GritRecordErrorHandler, &rec));
-  ierr = WriteFile(sim, tmp);
+  ierr = sim->dom.rank ? 0 : GritMkdirP(ck->dir);
+  PetscCallMPI(MPI_Bcast(&ierr, 1, MPI_INT, 0, sim->comm));
+  if (!ierr) ierr = WriteFile(sim, tmp);
   PetscCall(PetscPopErrorHandler());
   if (ierr) {
     PetscLogDouble freeb = -1;

@@ -219,6 +219,11 @@ PetscErrorCode GritOutputWriteSnapshot(GritSim sim, const char *path, const char
   PetscCall(PetscLogEventBegin(GritLog.write, 0, 0, 0, 0));
   PetscCall(PetscSNPrintf(tmp, sizeof(tmp), "%s.tmp", path));
   PetscCall(PetscViewerHDF5Open(sim->comm, tmp, FILE_MODE_WRITE, &v));
+  { /* hidden test option (docs/reliability.md): the write of snapshot number K fails */
+    PetscInt  fail_at = -1;
+    PetscCall(PetscOptionsGetInt(NULL, NULL, "-out_test_fail_at", &fail_at, NULL));
+    PetscCheck(fail_at < 0 || sim->out.count != fail_at || cache_key, sim->comm, PETSC_ERR_FILE_WRITE, "Injected write failure of snapshot %" PetscInt_FMT " (-out_test_fail_at)", fail_at);
+  }
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/", "grit_version", PETSC_STRING, GRIT_VERSION_STRING));
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/", "time", PETSC_REAL, &t));
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/", "step", PETSC_INT, &step));

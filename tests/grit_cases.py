@@ -406,13 +406,15 @@ def case_signals(args):
     """SIGTERM to one rank of a 2-rank run and SIGINT to a 1-rank run: the flag is read
     collectively, a checkpoint is written, the run stops with exit status 128 + signal,
     and the checkpoint restarts to the end of the run with every grain present once."""
+    import re
     import signal
     base = os.path.join(args.workdir, "signals")
     shutil.rmtree(base, ignore_errors=True)
     for n, sig, name in ((2, signal.SIGTERM, "SIGTERM"), (1, signal.SIGINT, "SIGINT")):
         d = f"{base}/{name}"
-        opts = rel_opts(base, 3000) + ["-out_dir", d, "-grit_monitor", "-grit_monitor_every", "100"]
+        opts = rel_opts(base, 1000) + ["-out_dir", d, "-grit_monitor", "-grit_monitor_every", "100"]
         p = start(args, n, opts)
+        wait_for(p, "Time step")  # set-up done (settling prints monitor lines too)
         wait_for(p, "grit: step      200")
         target = children(p.pid)[-1] if n > 1 else p.pid
         os.kill(target, sig)
@@ -420,8 +422,9 @@ def case_signals(args):
         print(f"signals: {name} -> exit {p.returncode}: " + " | ".join(l for l in out.splitlines() if "caught" in l or "stopped" in l))
         assert p.returncode == 128 + sig, (p.returncode, out[-3000:])
         assert f"caught {name}" in out and "continue with -grit_restart" in out, out[-3000:]
+        assert int(re.search(f"caught {name} at step (\\d+)", out).group(1)) >= 200, out[-3000:]
         q = run(args, n, opts + ["-grit_restart", f"{d}/checkpoints"])
-        assert "grit: done: 3000 steps" in q.stdout, q.stdout[-2000:]
+        assert "grit: done: 1000 steps" in q.stdout, q.stdout[-2000:]
         last, _ = load(snaps(d)[-1])
         assert np.array_equal(np.sort(last["id"].ravel()), np.arange(1500)), "grains lost or duplicated"
 
@@ -462,6 +465,70 @@ def case_guards(args):
         with h5py.File(diag, "r") as f:
             assert f.attrs["step"] == int(m.group(1)) and f["grains/position"].shape[0] == 1500
         print(f"guards: {' '.join(extra)} ({n} ranks) -> exit {p.returncode}: {line[:230]}")
+
+
+def mount_tmpfs(d, opts):
+    """a small tmpfs at d (root only); False if it cannot be mounted"""
+    os.makedirs(d, exist_ok=True)
+    if os.geteuid() != 0:
+        return False
+    return subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", d], stdout=subprocess.PIPE, stderr=subprocess.STDOUT).returncode == 0
+
+
+def case_diskfull(args):
+    """An unwritable output directory and a disk too small for one snapshot are refused
+    before any compute (no settling); a disk that fills during the run stops it at the
+    failed write with a message naming the file, and the earlier snapshots and
+    snapshots.xmf stay intact (bit-identical to a run with room). Small tmpfs file
+    systems when root can mount them, otherwise chmod and an injected write failure."""
+    base = os.path.join(args.workdir, "diskfull")
+    for d in ("ro", "tiny", "small"):
+        subprocess.run(["umount", os.path.join(base, d)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    shutil.rmtree(base, ignore_errors=True)
+    os.makedirs(base)
+    opts = rel_opts(base, 400)
+    run(args, 2, opts + ["-out_dir", f"{base}/ref"])  # also settles the cached packing
+    mounted = []
+    try:
+        # read-only
+        ro = f"{base}/ro"
+        if mount_tmpfs(ro, "ro,size=1m"):
+            mounted.append(ro)
+        else:
+            os.chmod(ro, 0o555)
+        for n in (1, 2):
+            p = run(args, n, opts + ["-out_dir", f"{ro}/out", "-init_cache", "0"], expect_ok=False)
+            assert p.returncode != 0 and "is not writable" in p.stdout and "settled" not in p.stdout, p.stdout[-2000:]
+        print(f"diskfull: read-only output directory ({'tmpfs ro' if mounted else 'chmod 555'}) refused before settling")
+        # too small for one snapshot
+        tiny = f"{base}/tiny"
+        if mount_tmpfs(tiny, "size=64k"):
+            mounted.append(tiny)
+            p = run(args, 2, opts + ["-out_dir", tiny, "-init_cache", "0"], expect_ok=False)
+            assert p.returncode != 0 and "less than one snapshot" in p.stdout and "settled" not in p.stdout, p.stdout[-2000:]
+            print("diskfull: 64 kB file system refused before settling: " + next(l for l in p.stdout.splitlines() if "less than one" in l)[:200])
+        # fills during the run: room for two snapshots (about 145 kB each)
+        small = f"{base}/small"
+        if mount_tmpfs(small, "size=400k"):
+            mounted.append(small)
+            extra, how = [], "tmpfs of 400 kB"
+        else:
+            extra, how = ["-out_test_fail_at", "2"], "injected failure"
+        p = run(args, 2, opts + ["-out_dir", small] + extra, expect_ok=False)
+        assert p.returncode != 0 and "Could not write snapshot" in p.stdout and "snap_00002.h5" in p.stdout, p.stdout[-3000:]
+        left = sorted(os.listdir(small))
+        assert left == ["snap_00000.h5", "snap_00001.h5", "snapshots.xmf"], left
+        for k in (0, 1):
+            a, _ = load(f"{base}/ref/snap_{k:05d}.h5")
+            b, _ = load(f"{small}/snap_{k:05d}.h5")
+            assert all(np.array_equal(a[f], b[f]) for f in a), f"snapshot {k} corrupted"
+        with open(f"{small}/snapshots.xmf") as f:
+            assert f.read().count("<Time ") == 2
+        msg = next(l for l in (p.stdout).splitlines() if "Could not write snapshot" in l)
+        print(f"diskfull: {how}: stopped at the third snapshot, earlier output intact: {msg[:260]}")
+    finally:
+        for d in mounted:
+            subprocess.run(["umount", d])
 
 
 def main():
