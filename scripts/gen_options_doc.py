@@ -11,7 +11,7 @@ RANGES = {
     "-grain_count": ">= 1 (must fit the initial lattice)", "-grain_diameter": "> 0, < cell size",
     "-grain_spread": "[0, 0.5)", "-grain_density": "> 0", "-grain_restitution": "(0, 1]",
     "-grain_stiffness": ">= 0", "-grain_max_overlap": "(0, 1)", "-grain_impact_velocity": ">= 0",
-    "-grain_pack_height": "any (<0: derived)", "-grain_gravity": ">= 0",
+    "-grain_pack_height": "< 0 (derived) or (0, cell height]", "-grain_gravity": ">= 0",
     "-fluid_density": "[0, grain density)",
     "-dem_steps_per_contact": ">= 5", "-dem_dt": "[0, t_c/5]", "-dem_skin": "(0, 1]", "-dem_t_final": ">= 0",
     "-grid_spacing": "> 0 (each subdomain must be >= 2 a_max + skin wide)",
@@ -22,7 +22,22 @@ RANGES = {
     "-fluid_solid_fraction_min": "0 < min < max < 1", "-fluid_solid_fraction_max": "0 < min < max < 1",
     "-fluid_factor_3d": "(0, 1]", "-fluid_permeability_radius": "> 0", "-fluid_solve_every": ">= 1",
     "-fluid_added_mass": "needs -fluid_density > 0", "-plate_friction": "[0, 2]", "-plate_janssen": "(0, 2]",
+    "-dem_max_steps": "any (< 0: no limit)", "-fluid_model": "none, darcy", "-fluid_solid_fraction_max": "0 < min < max < 1",
+    "-fluid_pressure_force": "bool", "-fluid_plate_drag": "bool", "-fluid_solve_tau_fraction": "(0, 2]",
+    "-grid_mg_friendly": "bool", "-init_type": "settle, hex, file, none", "-init_seed": "any integer",
+    "-init_settle_drag": "any (< 0: derived)", "-init_jitter_velocity": "any (< 0: derived)", "-init_flip": "bool",
+    "-init_cache": "bool", "-init_cache_dir": "a writable directory", "-init_file": "a grit snapshot (with -init_type file)",
+    "-out_dir": "a writable directory with room for a snapshot (checked before compute)", "-grit_monitor": "bool",
+    "-pressure_reuse_pc": ">= 1", "-pressure_warm_start": "bool", "-pressure_scale": "bool", "-pressure_mg_max_coarse": ">= 4",
+    "-checkpoint_every": ">= 0 (0: off)", "-checkpoint_minutes": ">= 0 (0: off)", "-checkpoint_keep": ">= 1",
+    "-checkpoint_dir": "a writable directory with room for keep + 1 checkpoints (checked before compute)",
+    "-checkpoint_check_every": ">= 1", "-checkpoint_on_signal": "bool", "-checkpoint_at_end": "bool",
+    "-grit_restart": "a complete checkpoint of the same scene and grit version, or a directory of them",
+    "-guard_max_overlap": "(0, 1]", "-guard_every": ">= 1",
 }
+# grit's own prefixes: every option under them must have an entry in RANGES (checked by --check)
+OURS = ("-cell_", "-grain_", "-fluid_", "-dem_", "-grid_", "-init_", "-out_", "-grit_", "-plate_", "-pressure_", "-checkpoint_", "-guard_")
+PETSC_OWNED = ("-pressure_ksp_", "-pressure_pc_", "-pressure_mg_levels", "-pressure_mg_coarse")
 KEEP_DA = {"-da_grid_x", "-da_grid_y", "-da_processors_x", "-da_processors_y"}
 # PETSc's own sections (their options are in PETSc's manual pages)
 SKIP = ("Star Forest", "Distribution Manager", "Viewer", "Options for", "Matrix", "Preconditioner", "Krylov",
@@ -42,11 +57,14 @@ Solver options of PETSc objects (`-pressure_ksp_*`, `-pressure_pc_*`, …) follo
 
 
 def main():
-    exe = sys.argv[1] if len(sys.argv) > 1 else "build/grit"
+    args = [a for a in sys.argv[1:] if a != "--check"]
+    check = "--check" in sys.argv[1:]
+    exe = args[0] if args else "build/grit"
     txt = subprocess.run([exe, "-help", "-fluid_model", "darcy"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True).stdout
     lines = txt.splitlines()
     start = next(i for i, l in enumerate(lines) if l.startswith("Hele-Shaw cell"))
     out = [HEADER]
+    missing = []
     sec = None
     for l in lines[start:]:
         if l.startswith("---"):
@@ -69,7 +87,17 @@ def main():
         if opt.startswith("-da_") and opt not in KEEP_DA:
             continue
         out.append(f"| `{opt}` | {dflt} | {desc} | {RANGES.get(opt, '')} |")
-    open("docs/options.md", "w").write("\n".join(out) + "\n")
+        if opt.startswith(OURS) and not opt.startswith(PETSC_OWNED) and opt not in RANGES:
+            missing.append(opt)
+    text = "\n".join(out) + "\n"
+    if check:  # the doc is current and every grit option has its allowed range
+        old = open("docs/options.md").read()
+        assert not missing, f"options without an allowed range in scripts/gen_options_doc.py: {missing}"
+        assert old == text, "docs/options.md is out of date: run /usr/bin/python3 scripts/gen_options_doc.py"
+        print(f"options doc: current, {sum(1 for l in out if l.startswith('| `'))} options, each grit option with its range")
+        return
+    assert not missing, f"options without an allowed range: {missing}"
+    open("docs/options.md", "w").write(text)
 
 
 if __name__ == "__main__":

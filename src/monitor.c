@@ -12,6 +12,7 @@ PetscErrorCode GritMonitorSetFromOptions(GritMonitor *mon, MPI_Comm comm)
   mon->warmup = 0;
   PetscCall(PetscOptionsInt("-timing_warmup", "Steps of the run excluded from the final timing line (-)", "", mon->warmup, &mon->warmup, NULL));
   PetscOptionsEnd();
+  PetscCheck(mon->warmup >= 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -grit_timing_warmup = %" PetscInt_FMT " is out of range: allowed >= 0 steps", mon->warmup);
   PetscCheck(mon->every >= 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -grit_monitor_every = %" PetscInt_FMT " is out of range: allowed >= 1", mon->every);
   PetscCall(PetscTime(&mon->wall0));
   mon->step0 = 0;

@@ -44,6 +44,7 @@ PetscErrorCode GritParamsSetFromOptions(GritParams *p, MPI_Comm comm)
   CHECK_RANGE(p->ov_target > 0 && p->ov_target < 1, "-grain_max_overlap", p->ov_target, "(0, 1)");
   CHECK_RANGE(p->v_impact >= 0, "-grain_impact_velocity", p->v_impact, ">= 0 m/s");
   CHECK_RANGE(p->g >= 0, "-grain_gravity", p->g, ">= 0 m/s^2");
+  CHECK_RANGE(p->H_pack < 0 || (p->H_pack > 0 && p->H_pack <= p->H), "-grain_pack_height", p->H_pack, "< 0 (derived) or (0, cell height] m");
   CHECK_RANGE(p->d < p->W && p->d < p->H, "-grain_diameter", p->d, "smaller than the cell");
 
   p->rho_f = 0;

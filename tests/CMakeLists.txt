@@ -26,6 +26,10 @@ foreach(case parallel migration roundtrip packing badoptions fluid_parallel scen
            --grit $<TARGET_FILE:grit> --mpiexec ${MPIEXEC_EXECUTABLE} --workdir ${CMAKE_CURRENT_BINARY_DIR}/work)
 endforeach()
 
+# docs/options.md is current and every grit option has its allowed range
+add_test(NAME options_doc COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/gen_options_doc.py $<TARGET_FILE:grit> --check
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+
 # Python analysis package
 add_test(NAME python_analysis COMMAND ${Python3_EXECUTABLE} -m pytest -q ${PROJECT_SOURCE_DIR}/python/tests
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/python)

@@ -238,6 +238,10 @@ def case_badoptions(args):
         (["-grain_restitution", "1.5"], "-grain_restitution"),
         (["-options_file", scene], "grain_diamter"),
         (["-init_tracer_fraction", "2"], "-init_tracer_fraction"),
+        (["-checkpoint_keep", "0"], "-checkpoint_keep"),
+        (["-guard_max_overlap", "2"], "-guard_max_overlap"),
+        (["-grit_timing_warmup", "-1"], "-grit_timing_warmup"),
+        (["-grain_pack_height", "1"], "-grain_pack_height"),
     ]
     for extra, name in cases:
         for n in (1, 2):
