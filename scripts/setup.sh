@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Install every Debian package grit needs (idempotent; fast when all is present).
-# Usage: scripts/setup.sh [--bench] [--paraview]
+# Usage: scripts/setup.sh [--bench] [--paraview] [--valgrind]
 #   --bench     also install LAMMPS (side-by-side DEM benchmark)
 #   --paraview  also install ParaView + Xvfb (headless check of the XDMF output)
+#   --valgrind  also install valgrind (memcheck of a short 2-rank run, docs/reliability.md)
 set -euo pipefail
 pkgs=(build-essential cmake pkg-config petsc-dev libhdf5-openmpi-dev libmetis-dev
       openmpi-bin libopenmpi-dev python3-petsc4py python3-numpy python3-h5py
@@ -11,7 +12,8 @@ for a in "$@"; do
   case "$a" in
     --bench) pkgs+=(lammps) ;;
     --paraview) pkgs+=(paraview python3-paraview xvfb) ;;
-    *) echo "setup.sh: unknown argument '$a' (allowed: --bench, --paraview)" >&2; exit 2 ;;
+    --valgrind) pkgs+=(valgrind) ;;
+    *) echo "setup.sh: unknown argument '$a' (allowed: --bench, --paraview, --valgrind)" >&2; exit 2 ;;
   esac
 done
 missing=()

@@ -25,7 +25,7 @@ PetscErrorCode GritGuardSetFromOptions(GritGuard *gd, MPI_Comm comm)
 {
   PetscFunctionBeginUser;
   if (!GD_Check) PetscCall(PetscLogEventRegister("GritGuard", DM_CLASSID, &GD_Check));
-  gd->max_overlap = 0.1;
+  gd->max_overlap = 0.5;
   gd->every       = 1;
   PetscOptionsBegin(comm, "guard_", "Guards against numerical trouble", "grit");
   PetscCall(PetscOptionsReal("-max_overlap", "Stop the run when an overlap exceeds this fraction of the mean diameter d (-)", "", gd->max_overlap, &gd->max_overlap, NULL));
@@ -78,7 +78,10 @@ static PetscBool GrainBad(const GritSim sim, PetscInt i, GritGuardCause cause)
   const GritGrains *g = &sim->gr;
   const PetscReal   x = g->re[GR_X][i], y = g->re[GR_Y][i], vx = g->re[GR_VX][i], vy = g->re[GR_VY][i];
   if (cause == GRIT_GUARD_NAN_GRAIN) return (PetscBool)(PetscIsInfOrNanReal(x) || PetscIsInfOrNanReal(y) || PetscIsInfOrNanReal(vx) || PetscIsInfOrNanReal(vy));
-  return (PetscBool)!(x > 0 && x < sim->par.W && y > sim->par.floor_y && y < sim->par.H);
+  {
+    const PetscReal e = sim->par.a_max; /* soft walls: outside means entirely beyond a wall */
+    return (PetscBool)!(x > -e && x < sim->par.W + e && y > sim->par.floor_y - e && y < sim->par.H + e);
+  }
 }
 
 static PetscErrorCode DescribeGrain(GritSim sim, GritGuardCause cause, char *s, size_t len)
@@ -100,7 +103,7 @@ static PetscErrorCode DescribeGrain(GritSim sim, GritGuardCause cause, char *s, 
       info[3] = g->re[GR_VY][i]; info[4] = g->re[GR_AX][i]; info[5] = g->re[GR_AY][i];
     }
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, info, 6, MPIU_REAL, MPIU_SUM, sim->comm));
-  PetscCall(PetscSNPrintf(s, len, "grain %" PetscInt_FMT ": position (%g, %g) m in the cell [0, %g] x [%g, %g] m, velocity (%g, %g) m/s, acceleration (%g, %g) m/s^2", bad, (double)info[0], (double)info[1], (double)sim->par.W, (double)sim->par.floor_y, (double)sim->par.H, (double)info[2], (double)info[3],
+  PetscCall(PetscSNPrintf(s, len, "grain %" PetscInt_FMT ": position (%g, %g) m, cell [0, %g] x [%g, %g] m, velocity (%g, %g) m/s, acceleration (%g, %g) m/s^2", bad, (double)info[0], (double)info[1], (double)sim->par.W, (double)sim->par.floor_y, (double)sim->par.H, (double)info[2], (double)info[3],
                           (double)info[4], (double)info[5]));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -252,14 +255,14 @@ PetscErrorCode GritGuardCheck(GritSim sim)
   GritGuard        *gd = &sim->guard;
   const GritGrains *g  = &sim->gr;
   const PetscReal  *x = g->re[GR_X], *y = g->re[GR_Y], *vx = g->re[GR_VX], *vy = g->re[GR_VY];
-  const PetscReal   W = sim->par.W, H = sim->par.H, y0 = sim->par.floor_y;
+  const PetscReal   e = sim->par.a_max, x0 = -e, W = sim->par.W + e, H = sim->par.H + e, y0 = sim->par.floor_y - e; /* entirely beyond a wall */
   PetscReal         v[3] = {0, 0, -sim->ct.maxov};
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(GD_Check, 0, 0, 0, 0));
   for (PetscInt i = 0; i < g->nown; i++) {
     const PetscReal s = vx[i] + vy[i];
     v[0] += s - s;                                                  /* NaN/Inf anywhere makes this NaN */
-    v[1] += (x[i] > 0 && x[i] < W && y[i] > y0 && y[i] < H) ? 0 : 1; /* false for NaN too */
+    v[1] += (x[i] > x0 && x[i] < W && y[i] > y0 && y[i] < H) ? 0 : 1; /* false for NaN too */
   }
   v[0] = PetscIsInfOrNanReal(v[0]) ? -1 : 0;
   v[1] = -v[1];

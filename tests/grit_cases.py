@@ -84,7 +84,8 @@ def case_migration(args):
     gas = ["-cell_width", "0.006", "-cell_height", "0.006", "-grain_count", "400", "-grain_gravity", "0",
            "-grain_restitution", "1", "-grain_stiffness", "50", "-init_type", "hex", "-init_hex_spacing", "2",
            "-init_jitter_velocity", "1.0", "-dem_steps_per_contact", "10", "-dem_max_steps", "6000",
-           "-dem_t_final", "1", "-out_every", "200"]
+           "-dem_t_final", "1", "-out_every", "200",
+           "-guard_max_overlap", "1"]  # a deliberately soft gas: overlaps reach 0.64 d
     run(args, 1, gas + ["-out_dir", f"{base}/r1"])
     # crossings of the rank borders (x = W/2 for 2x1, y = H/2 for 1x2) between snapshots
     pos = [load(s)[0]["position"] for s in snaps(f"{base}/r1")]
