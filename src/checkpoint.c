@@ -56,7 +56,7 @@ PetscErrorCode GritCheckpointSetFromOptions(GritCheckpoint *ck, const GritOutput
   ck->every       = 0;
   ck->minutes     = 0;
   ck->keep        = 2;
-  ck->check_every = 1;
+  ck->check_every = 10;
   ck->on_signal   = PETSC_TRUE;
   ck->at_end      = PETSC_FALSE;
   ck->restart[0]  = 0;

@@ -26,7 +26,7 @@ PetscErrorCode GritGuardSetFromOptions(GritGuard *gd, MPI_Comm comm)
   PetscFunctionBeginUser;
   if (!GD_Check) PetscCall(PetscLogEventRegister("GritGuard", DM_CLASSID, &GD_Check));
   gd->max_overlap = 0.5;
-  gd->every       = 1;
+  gd->every       = 10;
   PetscOptionsBegin(comm, "guard_", "Guards against numerical trouble", "grit");
   PetscCall(PetscOptionsReal("-max_overlap", "Stop the run when an overlap exceeds this fraction of the mean diameter d (-)", "", gd->max_overlap, &gd->max_overlap, NULL));
   PetscCall(PetscOptionsInt("-every", "Steps between the checks of every grain and fluid field (steps)", "", gd->every, &gd->every, NULL));
