@@ -414,3 +414,48 @@ PetscErrorCode GritFluidDestroy(GritFluid *fl)
   PetscCall(DMDestroy(&fl->daf));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
+/* The fluid state a checkpoint saves and a restart restores: the pressure (also
+ * the warm start of the next solve), the node fields the forces are interpolated
+ * from between solves, and the solve-interval and monitor counters. A new fluid
+ * solver (e.g. the compressible TS) appends its Vecs and counters here; the
+ * checkpoint and the NaN guard loop over this list. */
+PetscErrorCode GritFluidGetState(GritFluid *fl, GritStateList *st)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscMemzero(st, sizeof(*st)));
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  st->vec[st->nvec] = fl->p; st->vname[st->nvec++] = "pressure";
+  st->vec[st->nvec] = fl->G; st->vname[st->nvec++] = "node_fields";
+  st->ival[st->nint] = &fl->next_solve; st->iname[st->nint++] = "next_solve";
+  st->ival[st->nint] = &fl->interval; st->iname[st->nint++] = "interval";
+  st->ival[st->nint] = &fl->nsolves; st->iname[st->nint++] = "nsolves";
+  st->ival[st->nint] = &fl->kspits; st->iname[st->nint++] = "kspits";
+  st->rval[st->nreal] = &fl->tau_min; st->rname[st->nreal++] = "tau_min";
+  if (fl->C) { /* compressible: the TS state, its reference porosity and time, the mass at the start */
+    Vec        w, ref;
+    PetscReal *t, *mref;
+    PetscCall(GritCompressGetState(fl->C, &w, &ref, &t, &mref));
+    st->vec[st->nvec] = w; st->vname[st->nvec++] = "compress_state";
+    st->vec[st->nvec] = ref; st->vname[st->nvec++] = "compress_porosity_reference";
+    st->rval[st->nreal] = t; st->rname[st->nreal++] = "compress_time";
+    st->rval[st->nreal] = mref; st->rname[st->nreal++] = "compress_mass_reference";
+    st->rval[st->nreal] = &fl->mass0; st->rname[st->nreal++] = "fluid_mass0";
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Drop the solvers' history, so that the next solve behaves as the first one of a
+ * run restarted here: a fresh pressure KSP (preconditioner built anew; the warm
+ * start p is state and kept), ghosted fields refreshed from the global ones. A
+ * time-stepping solver drops its history (e.g. BDF steps) here too. */
+PetscErrorCode GritFluidResetHistory(GritFluid *fl)
+{
+  PetscFunctionBeginUser;
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  if (fl->P) PetscCall(GritPressureResetHistory(fl->P));
+  /* compressible: a fresh TS from the state, with the fields of the last fluid step (G) */
+  if (fl->C && fl->nsolves > 0) PetscCall(GritCompressResetHistory(fl->C, fl->Gloc));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -21,10 +21,14 @@ add_test(NAME fluid_2ranks COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -n 2 $<
 grit_test(test_janssen)
 add_test(NAME janssen COMMAND test_janssen)
 
-foreach(case parallel migration roundtrip packing badoptions fluid_parallel compressible scenes cache)
+foreach(case parallel migration roundtrip packing badoptions fluid_parallel compressible scenes cache restart restart_compressible crash signals guards diskfull)
   add_test(NAME ${case} COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/grit_cases.py ${case}
            --grit $<TARGET_FILE:grit> --mpiexec ${MPIEXEC_EXECUTABLE} --workdir ${CMAKE_CURRENT_BINARY_DIR}/work)
 endforeach()
+
+# docs/options.md is current and every grit option has its allowed range
+add_test(NAME options_doc COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/gen_options_doc.py $<TARGET_FILE:grit> --check
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 # Python analysis package
 add_test(NAME python_analysis COMMAND ${Python3_EXECUTABLE} -m pytest -q ${PROJECT_SOURCE_DIR}/python/tests
