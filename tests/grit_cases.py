@@ -510,6 +510,8 @@ def case_guards(args):
         (2, ["-guard_test_inject", "nan_field", "-guard_test_step", "70"], "NaN or Inf in a fluid field", "field 'pressure' at node", 70),
         (2, ["-guard_max_overlap", "0.0003"], "overlap beyond -guard_max_overlap", "overlap by", None),
         (2, ["-pressure_ksp_max_it", "2", "-pressure_ksp_rtol", "1e-12"], "solver diverged", "Pressure solve did not converge", None),
+        (2, ["-fluid_bulk_modulus", "101325", "-compress_snes_max_it", "1", "-compress_snes_rtol", "1e-14", "-compress_mass_rtol", "1e-16"],
+         "solver diverged", "Compressible pressure step", None),
     ]
     for n, extra, cause, who, step in cases:
         p = guard_run(args, base, n, extra)
