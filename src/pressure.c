@@ -23,14 +23,19 @@ struct _n_GritPressure {
   Mat          A; /* A / cscale */
   MatNullSpace nsp;
   KSP          ksp;
-  Vec          b, r; /* work: scaled rhs, residual */
+  Vec          b, r, e; /* work: scaled rhs, residual, correction */
   PetscReal    cscale;
   PetscBool    scale, warm;
   PetscInt     reuse_n;     /* rebuild the PC every reuse_n coefficient updates */
   PetscInt     since_build; /* coefficient updates since the last PC build */
   PetscInt     ncoef, nsetups, nsolves, its;
   PetscBool    have_coef, built, needsetup;
-  PetscReal    rnorm; /* ||f - A p||_2 of the last solve, units of f */
+  PetscReal    rnorm; /* ||f - A p||_2 of the last solve, units of f (computed on demand) */
+  PetscBool    rnorm_ok;      /* rnorm is up to date */
+  Vec          plast;         /* the solution of the last solve (a reference), for rnorm */
+  PetscObjectState plast_state;
+  PetscReal    bnorm;         /* ||b|| of the current solve (scaled rhs): the convergence reference */
+  PetscReal    r0sum;         /* sum over the solves of ||b - A p_warm|| / ||b|| (warm-start quality) */
   PetscInt     mg_levels; /* > 0 when the PC is geometric MG */
   PetscInt     mg_max_coarse;
 };
@@ -91,7 +96,56 @@ static PetscInt MGGoodHalvings(PetscInt Mx, PetscInt My)
   return PetscMax(m, 1);
 }
 
-/* Geometric MG on the DMDA: check the grid coarsens, default to Galerkin coarse operators. */
+/* Convergence test of every solve: ||b - A p|| <= max(rtol ||b||, atol) with b the full
+ * (scaled) rhs, whatever the initial guess. Solve() hands the KSP the correction problem
+ * A e = r0 with a zero guess, so PETSc's default test would measure against ||r0||, the
+ * warm-start residual: that would demand the same reduction however good the warm start
+ * is. Divergence: residual above dtol ||b||, or NaN; the iteration limit is PETSc's. */
+static PetscErrorCode GritPressureConverged(KSP ksp, PetscInt it, PetscReal rnorm, KSPConvergedReason *reason, void *ctx)
+{
+  GritPressure P = (GritPressure)ctx;
+  PetscReal    rtol, atol, dtol;
+  PetscInt     maxits;
+  PetscFunctionBeginUser;
+  PetscCall(KSPGetTolerances(ksp, &rtol, &atol, &dtol, &maxits));
+  *reason = KSP_CONVERGED_ITERATING;
+  if (PetscIsInfOrNanReal(rnorm)) *reason = KSP_DIVERGED_NANORINF;
+  else if (rnorm <= PetscMax(rtol * P->bnorm, atol)) *reason = rnorm <= atol ? KSP_CONVERGED_ATOL : KSP_CONVERGED_RTOL;
+  else if (rnorm >= dtol * P->bnorm) *reason = KSP_DIVERGED_DTOL;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Default level smoothers of mg and gamg: one Richardson step of PCSOR (local symmetric
+ * Gauss-Seidel, omega 1) before and after the coarse correction, instead of PETSc's two
+ * Chebyshev steps (mg: with SOR, gamg: with Jacobi) and their eigenvalue estimates. In the
+ * coupled run (docs/pressure.md, "Cheaper cycles") this cuts a warm solve from 63 (mg) and
+ * 58 (gamg) to about 26 and 39 MatMult work units. The cycle is symmetric, as CG needs. Set as
+ * option defaults under the KSP's prefix, so that they reach GAMG's levels too (created only
+ * at its set-up); a user who gives any -pressure_mg_levels_ksp_type/_pc_type gets PETSc's
+ * smoothers plus his own options instead. */
+static PetscErrorCode GritPressureDefaultSmoothers(GritPressure P)
+{
+  const char *prefix, *keys[3] = {"mg_levels_ksp_type", "mg_levels_pc_type", "mg_levels_ksp_max_it"}, *vals[3] = {"richardson", "sor", "1"};
+  PetscBool   user = PETSC_FALSE;
+  char        name[256];
+  PetscFunctionBeginUser;
+  PetscCall(KSPGetOptionsPrefix(P->ksp, &prefix));
+  for (int k = 0; k < 2 && !user; k++) {
+    PetscCall(PetscSNPrintf(name, sizeof(name), "-%s%s", prefix ? prefix : "", keys[k]));
+    PetscCall(PetscOptionsHasName(NULL, NULL, name, &user));
+  }
+  if (user) PetscFunctionReturn(PETSC_SUCCESS);
+  for (int k = 0; k < 3; k++) {
+    PetscBool set;
+    PetscCall(PetscSNPrintf(name, sizeof(name), "-%s%s", prefix ? prefix : "", keys[k]));
+    PetscCall(PetscOptionsHasName(NULL, NULL, name, &set));
+    if (!set) PetscCall(PetscOptionsSetValue(NULL, name, vals[k]));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Geometric MG on the DMDA: check the grid coarsens, default to Galerkin coarse operators,
+ * make the LU of the singular coarse operator safe. */
 static PetscErrorCode GritPressureConfigureMG(GritPressure P, PC pc)
 {
   const char *prefix;
@@ -119,6 +173,25 @@ static PetscErrorCode GritPressureConfigureMG(GritPressure P, PC pc)
                "Choose a grid whose (n-1) halves, e.g. -da_grid_x %" PetscInt_FMT " -da_grid_y %" PetscInt_FMT ", or set -%spc_mg_levels explicitly, or use -%spc_type gamg",
                prefix, P->Mx, P->My, L - 1, cx, cy, prefix, P->mg_max_coarse, MGSuggest(P->Mx, m), MGSuggest(P->My, m), prefix, prefix);
   }
+  { /* The coarse operator is singular (constants); its LU ends on a round-off pivot, which
+       PETSc's default shift (INBLOCKS, zero pivot below 2.2e-14 of the row sum) does not
+       always catch: a pivot of ~1e-13 then puts a huge constant into every coarse
+       correction, and CG lost definiteness at relative residuals ~1e-12 (the plug test on
+       2 ranks, rtol 1e-12). Treat pivots below 1e-8 of the row sum as zero and replace them
+       by 1 (the matrix is O(1) after -pressure_scale; any positive value keeps the coarse
+       solve SPD, it only sets the constant that the null-space projection removes).
+       Options under the coarse PC's prefix: redundant LU on several ranks, LU on one. */
+    PetscMPIInt size;
+    char        key[256];
+    const char *ck[3] = {"pc_factor_shift_type", "pc_factor_zeropivot", "pc_factor_shift_amount"}, *cv[3] = {"nonzero", "1e-8", "1"};
+    PetscCallMPI(MPI_Comm_size(P->comm, &size));
+    for (int k = 0; k < 3; k++) {
+      PetscBool set;
+      PetscCall(PetscSNPrintf(key, sizeof(key), "-%smg_coarse_%s%s", prefix ? prefix : "", size > 1 ? "redundant_" : "", ck[k]));
+      PetscCall(PetscOptionsHasName(NULL, NULL, key, &set));
+      if (!set) PetscCall(PetscOptionsSetValue(NULL, key, cv[k]));
+    }
+  }
   if (!user_galerkin) PetscCall(PCMGSetGalerkin(pc, PC_MG_GALERKIN_BOTH));
   else {
     PCMGGalerkinType g;
@@ -133,7 +206,7 @@ PetscErrorCode GritPressureCreate(DM da, PetscReal hx, PetscReal hy, GritPressur
 {
   GritPressure     P;
   MPI_Comm         comm;
-  PetscBool        isda, ismg;
+  PetscBool        isda, ismg, isgamg;
   PetscInt         dim, Mx, My, px, py, dof, sw, m;
   DMBoundaryType   bx, by;
   DMDAStencilType  st;
@@ -190,12 +263,18 @@ PetscErrorCode GritPressureCreate(DM da, PetscReal hx, PetscReal hy, GritPressur
   PetscCall(MatSetTransposeNullSpace(P->A, P->nsp));
   PetscCall(DMCreateGlobalVector(P->da, &P->b));
   PetscCall(VecDuplicate(P->b, &P->r));
+  PetscCall(VecDuplicate(P->b, &P->e));
 
   PetscCall(KSPCreate(comm, &P->ksp));
   PetscCall(KSPSetOptionsPrefix(P->ksp, "pressure_"));
   PetscCall(KSPSetType(P->ksp, KSPCG));
   PetscCall(KSPGetPC(P->ksp, &pc));
-  PetscCall(PCSetType(pc, PCGAMG));
+  { /* default preconditioner: geometric MG when (n-1) halves down to a coarse grid of at most
+       -pressure_mg_max_coarse nodes (grit's default grids do), else GAMG */
+    const PetscInt q = (PetscInt)1 << m;
+    PetscBool      mg_ok = (PetscBool)(m >= 1 && ((Mx - 1) / q + 1) * ((My - 1) / q + 1) <= P->mg_max_coarse);
+    PetscCall(PCSetType(pc, mg_ok ? PCMG : PCGAMG));
+  }
   PetscCall(KSPSetTolerances(P->ksp, 1e-8, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
   /* the same residual norm ||f - A p|| for every preconditioner, so iteration counts compare */
   PetscCall(KSPSetNormType(P->ksp, KSP_NORM_UNPRECONDITIONED));
@@ -203,8 +282,11 @@ PetscErrorCode GritPressureCreate(DM da, PetscReal hx, PetscReal hy, GritPressur
   PetscCall(KSPSetOperators(P->ksp, P->A, P->A));
   PetscCall(KSPSetDM(P->ksp, P->da));
   PetscCall(KSPSetDMActive(P->ksp, PETSC_FALSE)); /* our matrix and rhs; the DM only gives MG its hierarchy */
+  PetscCall(KSPSetConvergenceTest(P->ksp, GritPressureConverged, P, NULL));
   PetscCall(KSPSetFromOptions(P->ksp));
   PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCMG, &ismg));
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCGAMG, &isgamg));
+  if (ismg || isgamg) PetscCall(GritPressureDefaultSmoothers(P));
   if (ismg) PetscCall(GritPressureConfigureMG(P, pc));
   *Pout = P;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -315,46 +397,51 @@ PetscErrorCode GritPressureSetUp(GritPressure P)
 PetscErrorCode GritPressureSolve(GritPressure P, Vec f, Vec p)
 {
   KSPConvergedReason reason;
-  PetscReal          bnorm;
+  PetscReal          r0 = 0;
   PetscFunctionBeginUser;
   PetscCall(GritPressureSetUp(P));
   PetscCall(PetscLogEventBegin(GP_Solve, 0, 0, 0, 0));
   PetscCall(VecCopy(f, P->b));
   PetscCall(VecScale(P->b, 1.0 / P->cscale));
   PetscCall(MatNullSpaceRemove(P->nsp, P->b)); /* compatible rhs (f sums to zero up to round-off) */
-  PetscCall(VecNorm(P->b, NORM_2, &bnorm));
-  if (!P->warm) PetscCall(VecSet(p, 0.0));
-  else { /* keep the warm start only if it beats the zero guess: with a right-hand side that
-            has (nearly) vanished - grains come to rest - the old pressure is far off, and
-            relative to the tiny ||f|| CG could never converge from it */
-    PetscReal r0;
+  PetscCall(VecNorm(P->b, NORM_2, &P->bnorm));
+  /* The KSP solves for the correction, A e = r0 = b - A p, from a zero guess: the one
+     MatMult for r0 is the one CG would do with a nonzero guess, and it also decides whether
+     the warm start is kept: only if it beats the zero guess (with a right-hand side that
+     has (nearly) vanished - grains come to rest - the old pressure is far off). */
+  if (P->warm) {
     PetscCall(MatMult(P->A, p, P->r));
     PetscCall(VecAYPX(P->r, -1.0, P->b));
     PetscCall(VecNorm(P->r, NORM_2, &r0));
-    if (r0 >= bnorm) PetscCall(VecSet(p, 0.0));
   }
-  if (bnorm == 0.0) { /* p = constant; zero mean. KSPSolve still runs (it stops at once) so
-                        that its monitors and -pressure_ksp_* view options behave as usual */
+  if (!P->warm || r0 >= P->bnorm) {
     PetscCall(VecSet(p, 0.0));
-    PetscCall(KSPSolve(P->ksp, P->b, p));
-    P->its = 0;
-  } else {
-    PetscCall(KSPSolve(P->ksp, P->b, p));
-    PetscCall(KSPGetConvergedReason(P->ksp, &reason));
-    PetscCall(KSPGetIterationNumber(P->ksp, &P->its));
-    if (reason < 0) {
-      PetscReal rn;
-      PetscCall(KSPGetResidualNorm(P->ksp, &rn));
-      PetscCall(PetscLogEventEnd(GP_Solve, 0, 0, 0, 0));
-      SETERRQ(P->comm, PETSC_ERR_NOT_CONVERGED, "Pressure solve did not converge: %s after %" PetscInt_FMT " iterations, residual norm %g (rhs norm %g, both in units of f/c = Pa; rtol from -pressure_ksp_rtol, limit -pressure_ksp_max_it)", KSPConvergedReasons[reason], P->its, (double)rn, (double)bnorm);
-    }
-    PetscCall(MatNullSpaceRemove(P->nsp, p)); /* zero (arithmetic) mean over the nodes */
+    PetscCall(VecCopy(P->b, P->r));
+    r0 = P->bnorm;
   }
-  /* true residual, in units of f */
-  PetscCall(MatMult(P->A, p, P->r));
-  PetscCall(VecAYPX(P->r, -1.0, P->b));
-  PetscCall(VecNorm(P->r, NORM_2, &P->rnorm));
-  P->rnorm *= P->cscale;
+  if (P->bnorm > 0) P->r0sum += r0 / P->bnorm;
+  PetscCall(PetscInfo(P->ksp, "warm start: ||b - A p0|| / ||b|| = %g\n", (double)(P->bnorm > 0 ? r0 / P->bnorm : 0)));
+  if (P->bnorm == 0.0) PetscCall(VecSet(p, 0.0)); /* p = constant; zero mean */
+  /* KSPSolve runs even when r0 already meets the tolerance (it stops at once, 0 its) so that
+     its monitors and -pressure_ksp_* view options behave as usual */
+  PetscCall(VecSet(P->e, 0.0));
+  PetscCall(KSPSolve(P->ksp, P->r, P->e));
+  PetscCall(KSPGetConvergedReason(P->ksp, &reason));
+  PetscCall(KSPGetIterationNumber(P->ksp, &P->its));
+  if (reason < 0) {
+    PetscReal rn;
+    PetscCall(KSPGetResidualNorm(P->ksp, &rn));
+    PetscCall(PetscLogEventEnd(GP_Solve, 0, 0, 0, 0));
+    SETERRQ(P->comm, PETSC_ERR_NOT_CONVERGED, "Pressure solve did not converge: %s after %" PetscInt_FMT " iterations, residual norm %g (rhs norm %g, both in units of f/c = Pa; rtol from -pressure_ksp_rtol, limit -pressure_ksp_max_it)", KSPConvergedReasons[reason], P->its, (double)rn, (double)P->bnorm);
+  }
+  PetscCall(VecAXPY(p, 1.0, P->e));
+  PetscCall(MatNullSpaceRemove(P->nsp, p)); /* zero (arithmetic) mean over the nodes */
+  /* the true residual ||f - A p|| costs a MatMult: computed only if GetStats asks for it */
+  PetscCall(PetscObjectReference((PetscObject)p));
+  PetscCall(VecDestroy(&P->plast));
+  P->plast = p;
+  PetscCall(PetscObjectStateGet((PetscObject)p, &P->plast_state));
+  P->rnorm_ok = PETSC_FALSE;
   P->nsolves++;
   PetscCall(PetscLogEventEnd(GP_Solve, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -373,7 +460,19 @@ PetscErrorCode GritPressureGetStats(GritPressure P, PetscInt *its, PetscReal *rn
 {
   PetscFunctionBeginUser;
   if (its) *its = P->its;
-  if (rnorm) *rnorm = P->rnorm;
+  if (rnorm) {
+    if (!P->rnorm_ok && P->plast) { /* true residual of the last solve, in units of f */
+      PetscObjectState st;
+      PetscCall(PetscObjectStateGet((PetscObject)P->plast, &st));
+      PetscCheck(st == P->plast_state, P->comm, PETSC_ERR_ORDER, "GritPressureGetStats: the residual norm is only available until the solution vector of the last solve is changed");
+      PetscCall(MatMult(P->A, P->plast, P->r));
+      PetscCall(VecAYPX(P->r, -1.0, P->b));
+      PetscCall(VecNorm(P->r, NORM_2, &P->rnorm));
+      P->rnorm *= P->cscale;
+      P->rnorm_ok = PETSC_TRUE;
+    }
+    *rnorm = P->rnorm;
+  }
   if (nsetups) *nsetups = P->nsetups;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -413,7 +512,7 @@ PetscErrorCode GritPressureView(GritPressure P, PetscViewer v)
     PetscCall(PetscViewerASCIIPrintf(v, "operator: FV 5-point, harmonic face coefficients, no-flux edges, constant null space; stored / %g m^2/(Pa s)%s\n", (double)P->cscale, P->scale ? " (mean of c)" : " (unscaled)"));
     PetscCall(PetscViewerASCIIPrintf(v, "preconditioner rebuilt every %" PetscInt_FMT " coefficient update(s); warm start %s\n", P->reuse_n, P->warm ? "on" : "off"));
     if (P->mg_levels) PetscCall(PetscViewerASCIIPrintf(v, "geometric MG: %" PetscInt_FMT " levels, coarse grid %" PetscInt_FMT " x %" PetscInt_FMT "\n", P->mg_levels, (P->Mx - 1) / ((PetscInt)1 << (P->mg_levels - 1)) + 1, (P->My - 1) / ((PetscInt)1 << (P->mg_levels - 1)) + 1));
-    PetscCall(PetscViewerASCIIPrintf(v, "coefficient updates %" PetscInt_FMT ", preconditioner builds %" PetscInt_FMT ", solves %" PetscInt_FMT "; last solve %" PetscInt_FMT " its, ||f - A p|| = %g m^2/s\n", P->ncoef, P->nsetups, P->nsolves, P->its, (double)P->rnorm));
+    PetscCall(PetscViewerASCIIPrintf(v, "coefficient updates %" PetscInt_FMT ", preconditioner builds %" PetscInt_FMT ", solves %" PetscInt_FMT "; last solve %" PetscInt_FMT " its; mean warm-start residual ||b - A p0||/||b|| %g\n", P->ncoef, P->nsetups, P->nsolves, P->its, (double)(P->nsolves ? P->r0sum / P->nsolves : 0)));
     PetscCall(KSPView(P->ksp, v));
     PetscCall(PetscViewerASCIIPopTab(v));
   }
@@ -429,6 +528,8 @@ PetscErrorCode GritPressureDestroy(GritPressure *P)
   PetscCall(MatDestroy(&(*P)->A));
   PetscCall(VecDestroy(&(*P)->b));
   PetscCall(VecDestroy(&(*P)->r));
+  PetscCall(VecDestroy(&(*P)->e));
+  PetscCall(VecDestroy(&(*P)->plast));
   PetscCall(DMDestroy(&(*P)->da));
   PetscCall(PetscFree(*P));
   PetscFunctionReturn(PETSC_SUCCESS);
