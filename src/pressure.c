@@ -118,7 +118,7 @@ static PetscErrorCode GritPressureConverged(KSP ksp, PetscInt it, PetscReal rnor
 /* Default level smoothers of mg and gamg: one Richardson step of PCSOR (local symmetric
  * Gauss-Seidel, omega 1) before and after the coarse correction, instead of PETSc's two
  * Chebyshev steps (mg: with SOR, gamg: with Jacobi) and their eigenvalue estimates. In the
- * coupled run (docs/pressure.md, "Cheaper cycles") this cuts a warm solve from 63 (mg) and
+ * coupled run (docs/pressure.md, "Warm solves in the coupled run") this cuts a warm solve from 63 (mg) and
  * 58 (gamg) to about 26 and 39 MatMult work units. The cycle is symmetric, as CG needs. Set as
  * option defaults under the KSP's prefix, so that they reach GAMG's levels too (created only
  * at its set-up); a user who gives any -pressure_mg_levels_ksp_type/_pc_type gets PETSc's
