@@ -550,6 +550,8 @@ PetscErrorCode GritPressureResetHistory(GritPressure P)
   PetscFunctionBeginUser;
   PetscCall(GritPressureCreate(P->da, P->hx, P->hy, &Q));
   *P         = *Q;
+  /* callbacks registered with the temporary's address must point at P now */
+  PetscCall(KSPSetConvergenceTest(P->ksp, GritPressureConverged, P, NULL));
   P->ncoef   = old.ncoef;
   P->nsetups = old.nsetups;
   P->nsolves = old.nsolves;
