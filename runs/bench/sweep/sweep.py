@@ -57,7 +57,9 @@ def options(p, out):
          "-fluid_model", p["fluid_model"], "-init_cache", "0", "-init_settle_time", "0.02",
          "-dem_max_steps", "800", "-dem_t_final", "1", "-out_every", "400", "-out_dir", out, "-options_left"]
     if p["fluid_model"] == "darcy":
-        o += ["-fluid_viscosity", f"{p['fluid_viscosity']:.4g}", "-fluid_solve_every", "10", "-pressure_ksp_rtol", "1e-6"]
+        o += ["-fluid_viscosity", f"{p['fluid_viscosity']:.4g}", "-fluid_solve_every", "10"]
+        if not ("fluid_bulk_modulus" in p and math.isfinite(p["fluid_bulk_modulus"])):
+            o += ["-pressure_ksp_rtol", "1e-6"]  # the Poisson solver's option: unused (an error) with a finite K_T
         if p["fluid_added_mass"]:
             o.append("-fluid_added_mass")
         if p["fluid_plate_drag"]:
