@@ -311,6 +311,18 @@ def after(d, step):
     return [s for s in snaps(d) if h5py.File(s, "r").attrs["step"] > step]
 
 
+def restart_diff(full, restarted, step):
+    """largest differences between the snapshots after `step` of the uninterrupted run and
+    those of the run restarted there (4 each)"""
+    later_ref, later = after(full, step), snaps(restarted)
+    assert len(later) == len(later_ref) == 4, (later, later_ref)
+    worst = {}
+    for fa, fb in zip(later_ref, later):
+        for k, v in snap_diff(fa, fb).items():
+            worst[k] = max(worst.get(k, 0), v)
+    return worst
+
+
 def case_restart(args):
     """Restart from a checkpoint. Same rank count (1 and 2): every later snapshot
     bit-identical to the uninterrupted run (tolerance 0: the writing run rebuilds
@@ -330,12 +342,7 @@ def case_restart(args):
             d = f"{base}/from{n}on{m}"
             p = run(args, m, rel_opts(base) + ck + ["-out_dir", d, "-grit_restart", src])
             assert f"written on {n} ranks, now {m}" in p.stdout, p.stdout
-            later_ref, later = after(f"{base}/full{n}", 250), snaps(d)
-            assert len(later) == len(later_ref) == 4, (later, later_ref)
-            worst = {}
-            for fa, fb in zip(later_ref, later):
-                for k, v in snap_diff(fa, fb).items():
-                    worst[k] = max(worst.get(k, 0), v)
+            worst = restart_diff(f"{base}/full{n}", d, 250)
             print(f"restart: checkpoint of {n} rank(s) continued on {m}: max differences " + ", ".join(f"{k} {v:.2e}" for k, v in worst.items()))
             if n == m:
                 assert all(v == 0 for v in worst.values()), f"restart on the same rank count must be bit-identical: {worst}"
@@ -383,12 +390,7 @@ def case_restart_compressible(args):
         run(args, n, rel_opts(base) + comp + ck + ["-out_dir", f"{base}/full{n}"])
         d = f"{base}/from{n}"
         run(args, n, rel_opts(base) + comp + ck + ["-out_dir", d, "-grit_restart", f"{base}/full{n}/checkpoints/ckpt_000000250.h5"])
-        later_ref, later = after(f"{base}/full{n}", 250), snaps(d)
-        assert len(later) == len(later_ref) == 4, (later, later_ref)
-        worst = {}
-        for fa, fb in zip(later_ref, later):
-            for k, v in snap_diff(fa, fb).items():
-                worst[k] = max(worst.get(k, 0), v)
+        worst = restart_diff(f"{base}/full{n}", d, 250)
         print(f"restart (compressible): {n} rank(s): max differences " + ", ".join(f"{k} {v:.2e}" for k, v in worst.items()))
         assert all(v == 0 for v in worst.values()), f"compressible restart on the same rank count must be bit-identical: {worst}"
         with h5py.File(f"{base}/full{n}/checkpoints/ckpt_000000500.h5") as A, h5py.File(f"{d}/checkpoints/ckpt_000000500.h5") as B:
