@@ -643,7 +643,7 @@ static PetscErrorCode Perturb(const Grid *g, PetscReal eps, Vec c0, Vec f0, Vec 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* identity of the coarsest-level operator of the (GAMG) hierarchy: changes iff the PC is rebuilt */
+/* identity of the coarsest-level operator of the multigrid hierarchy (geometric MG by default, GAMG on grids that do not coarsen): changes iff the PC is rebuilt */
 typedef struct {
   PetscObjectId id;
   PetscReal     norm; /* Frobenius norm: bitwise equal iff the operator was not recomputed */
@@ -698,7 +698,7 @@ static PetscErrorCode TestReuse(const Problem *pb)
     PetscCall(GritPressureGetStats(P, &its, &r, &ns[k]));
     PetscCall(CoarseOperatorStamp(P, &stamp[k]));
     rebuilt[k] = (PetscBool)(stamp[k].id != stamp[k - 1].id || stamp[k].norm != stamp[k - 1].norm);
-    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "   update %" PetscInt_FMT ": %" PetscInt_FMT " its (warm), preconditioner builds %" PetscInt_FMT ", coarsest GAMG operator %s\n", k, its, ns[k], rebuilt[k] ? "rebuilt" : "unchanged"));
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "   update %" PetscInt_FMT ": %" PetscInt_FMT " its (warm), preconditioner builds %" PetscInt_FMT ", coarsest multigrid operator %s\n", k, its, ns[k], rebuilt[k] ? "rebuilt" : "unchanged"));
   }
   for (PetscInt k = 0; k < 6; k++) ok = (PetscBool)(ok && ns[k] == want[k]);
   PetscCall(Check(ok, "builds after updates 0..5 are 1 1 1 2 2 2: last count", (PetscReal)ns[5], (PetscReal)want[5]));
