@@ -433,11 +433,6 @@ PetscErrorCode GritCheckpointStep(GritSim sim, PetscBool *stop)
   int             flags[2] = {0, 0};
   PetscFunctionBeginUser;
   *stop = PETSC_FALSE;
-  if (ck->restarted && !ck->opts_checked && (!sim->fl.on || sim->fl.nsolves > ck->nsolves0)) {
-    /* solver options are read lazily by PETSc: check them after the first solve */
-    PetscCall(GritCheckUnusedOptions(sim->comm, PETSC_FALSE));
-    ck->opts_checked = PETSC_TRUE;
-  }
   due = (PetscBool)(ck->every > 0 && sim->step % ck->every == 0);
   if ((ck->on_signal || ck->minutes > 0) && sim->step % ck->check_every == 0) {
     PetscLogDouble now;
@@ -630,9 +625,7 @@ PetscErrorCode GritCheckpointRestart(GritSim sim)
   PetscCall(RestartEquivalent(sim, tr));
   PetscCall(VecDestroy(&tr[0]));
   PetscCall(VecDestroy(&tr[1]));
-  ck->restarted    = PETSC_TRUE;
-  ck->opts_checked = PETSC_FALSE;
-  ck->nsolves0     = sim->fl.nsolves;
+  ck->restarted = PETSC_TRUE;
   PetscCall(PetscLogEventEnd(CK_Read, 0, 0, 0, 0));
   PetscCall(PetscPrintf(sim->comm, "grit: restarted from %s at step %" PetscInt_FMT ", t = %.9g s (written on %" PetscInt_FMT " ranks, now %" PetscInt_FMT ")\n", path, sim->step, (double)sim->t, nranks, size));
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -226,8 +226,6 @@ typedef struct {
   char           dir[PETSC_MAX_PATH_LEN];
   char           restart[PETSC_MAX_PATH_LEN]; /* -grit_restart FILE or DIR ('' : none) */
   PetscBool      restarted;
-  PetscBool      opts_checked; /* solver options checked after the first solve of a restarted run */
-  PetscInt       nsolves0;
   PetscLogDouble wall_last;
   PetscInt       nwritten;
   PetscInt       exit_code;   /* 128 + signal number after a signal stop, else 0 */
@@ -276,7 +274,7 @@ struct _n_GritSim {
   GritMonitor mon;
   PetscReal   t, t_final;
   PetscInt    step, max_steps;
-  PetscBool   options_pending; /* the full unused-option check is still due (compressible: after the first TS step) */
+  PetscInt    options_check_solves; /* the full unused-option check is due once this many fluid solves are done (-1: done) */
   GritCheckpoint ck;
   GritGuard      guard;
 };

@@ -38,7 +38,8 @@ PetscErrorCode GritSimCreate(MPI_Comm comm, GritSim *sim)
   PetscFunctionBeginUser;
   PetscCall(GritLogRegister());
   PetscCall(PetscNew(sim));
-  (*sim)->comm = comm;
+  (*sim)->comm                 = comm;
+  (*sim)->options_check_solves = -1; /* set by GritSimSetUp */
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -186,14 +187,18 @@ PetscErrorCode GritSimSetUp(GritSim sim)
   PetscCall(GritSimSetUpModules(sim));
   PetscCall(GritOutputPrepare(sim)); /* before any compute (settling is compute) */
   PetscCall(GritCheckpointPrepare(sim));
-  if (sim->ck.restart[0]) PetscCall(GritCheckpointRestart(sim)); /* solver options are checked after its first solve */
-  else {
+  /* then the solvers' options: PETSc reads some (monitors, reasons) only in a solve, so the
+     check waits for the next solve of a restarted run and for the first TS step (the second
+     fluid solve) of a compressible one; GritSimStep does it when due */
+  sim->options_check_solves = -1;
+  if (sim->ck.restart[0]) {
+    PetscCall(GritCheckpointRestart(sim));
+    sim->options_check_solves = sim->fl.on ? sim->fl.nsolves + 1 : 0;
+  } else {
     PetscCall(GritInitApply(sim));
     PetscCall(GritSimCheckGrains(sim));
     PetscCall(GritSimPrime(sim));
-    /* and the solvers theirs; the TS/SNES read some (monitors, reasons) only at their first
-       step, which comes with the second fluid solve (GritSimStep checks then) */
-    if (sim->fl.on && sim->fl.C) sim->options_pending = PETSC_TRUE;
+    if (sim->fl.on && sim->fl.C) sim->options_check_solves = 2;
     else PetscCall(GritCheckUnusedOptions(sim->comm, PETSC_FALSE));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -342,9 +347,9 @@ PetscErrorCode GritSimStep(GritSim sim)
   else PetscCall(GritDomainGhostsRefresh(&sim->dom, g));
   sim->par.floor_y = sim->par.floor_v * (sim->t + dt); /* forces at t + dt */
   PetscCall(Forces(sim, sim->t + dt));
-  if (sim->options_pending && sim->fl.nsolves >= 2) {
+  if (sim->options_check_solves >= 0 && (!sim->fl.on || sim->fl.nsolves >= sim->options_check_solves)) {
     PetscCall(GritCheckUnusedOptions(sim->comm, PETSC_FALSE));
-    sim->options_pending = PETSC_FALSE;
+    sim->options_check_solves = -1;
   }
   PetscCall(PetscLogEventBegin(GritLog.integrate, 0, 0, 0, 0));
   PetscCall(FinalKick(sim));

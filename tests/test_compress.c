@@ -29,16 +29,8 @@ static const char help[] = "Verification of the compressible Darcy pressure Grit
 #include "grit.h"
 #include "compress.h"
 #include "pressure.h"
+#include "check.h"
 
-static PetscInt nfail = 0;
-
-static PetscErrorCode Check(PetscBool ok, const char *what, PetscReal val, PetscReal bound)
-{
-  PetscFunctionBeginUser;
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "  [%s] %s: %.4e (bound %.4e)\n", ok ? " ok " : "FAIL", what, (double)val, (double)bound));
-  if (!ok) nfail++;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
 
 typedef struct {
   DM        daf, da;
@@ -620,7 +612,7 @@ int main(int argc, char **argv)
   PetscCall(TestRanks());
   PetscCall(TestRestart());
   PetscCall(TestFailure());
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %" PetscInt_FMT " check(s) failed\n", nfail ? "FAIL" : "PASS", nfail));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %" PetscInt_FMT " check(s) failed\n", check_nfail ? "FAIL" : "PASS", check_nfail));
   PetscCall(PetscFinalize());
-  return nfail ? 1 : 0;
+  return check_nfail ? 1 : 0;
 }

@@ -24,6 +24,7 @@ static const char help[] = "Verification of the incompressible Darcy pressure so
  *    coarsest pair + 0.02 (the order converges to 2: the sharper check). The solver error bound
  *    must be below 1 % of the discretisation error on every grid, so it cannot pollute it. */
 #include "pressure.h"
+#include "check.h"
 
 typedef struct {
   PetscReal W, H;        /* cell (m) */
@@ -39,15 +40,6 @@ typedef struct {
   PetscReal hx, hy;
 } Grid;
 
-static PetscInt nfail = 0;
-
-static PetscErrorCode Check(PetscBool ok, const char *what, PetscReal val, PetscReal bound)
-{
-  PetscFunctionBeginUser;
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "  [%s] %s: %.3e (bound %.3e)\n", ok ? " ok " : "FAIL", what, (double)val, (double)bound));
-  if (!ok) nfail++;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
 
 /* exact pressure, g = div(c grad p), coefficient c at (x, y) */
 static void Exact(const Problem *pb, PetscReal x, PetscReal y, PetscReal *p, PetscReal *g, PetscReal *c)
@@ -768,8 +760,8 @@ int main(int argc, char **argv)
   PetscCall(TestRanks(&pb));
   PetscCall(TestPreconditioners(&pb));
   PetscCall(TestReuse(&pb));
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "test_poisson: %" PetscInt_FMT " failure(s)\n", nfail));
-  PetscCheck(nfail == 0, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "test_poisson: %" PetscInt_FMT " check(s) failed", nfail);
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "test_poisson: %" PetscInt_FMT " failure(s)\n", check_nfail));
+  PetscCheck(check_nfail == 0, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "test_poisson: %" PetscInt_FMT " check(s) failed", check_nfail);
   PetscCall(PetscFinalize());
   return 0;
 }
