@@ -18,9 +18,13 @@ find_package(MPI REQUIRED COMPONENTS C)
 set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python with Debian's numpy, h5py, petsc4py")
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 
+# the layers, bottom up: util <- dem <- fluid <- io <- run <- main (docs/design.md)
 add_library(gritcore STATIC
-  src/params.c src/grains.c src/domain.c src/contact.c src/init.c src/io.c src/monitor.c src/sim.c
-  src/fluid.c src/pressure.c src/compress.c src/checkpoint.c src/guard.c)
+  src/util/options.c src/util/error.c src/util/fs.c src/util/hash.c src/util/state.c
+  src/dem/params.c src/dem/grains.c src/dem/domain.c src/dem/contact.c src/dem/events.c src/dem/engine.c
+  src/fluid/events.c src/fluid/deposit.c src/fluid/schedule.c src/fluid/forces.c src/fluid/pressure.c src/fluid/compress.c src/fluid/fluid.c
+  src/io/snapshot.c src/io/checkpoint.c
+  src/run/options.c src/run/guard.c src/run/inject.c src/run/init.c src/run/monitor.c src/run/sim.c)
 target_include_directories(gritcore PUBLIC src)
 target_link_libraries(gritcore PUBLIC PkgConfig::PETSC PkgConfig::HDF5 MPI::MPI_C m)
 target_compile_options(gritcore PRIVATE -Wall -Wextra -Wno-unused-parameter)

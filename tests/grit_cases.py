@@ -65,8 +65,10 @@ def compare_runs(ref, other, label):
     print(f"{label}: {len(a)} snapshots bit-identical to the 1-rank run (max difference {worst:g})")
 
 
-SCENE = ["-cell_width", "0.005", "-cell_height", "0.008", "-grain_count", "1500", "-grain_impact_velocity", "0.3",
-         "-init_cache", "0", "-init_settle_time", "0.02", "-dem_t_final", "0.01", "-out_every", "2000"]
+# the small cell every case starts from: 1500 grains settled for 20 ms
+BASE = ["-cell_width", "0.005", "-cell_height", "0.008", "-grain_count", "1500", "-grain_impact_velocity", "0.3",
+        "-init_settle_time", "0.02"]
+SCENE = BASE + ["-init_cache", "0", "-dem_t_final", "0.01", "-out_every", "2000"]
 
 
 def case_parallel(args):
@@ -283,8 +285,7 @@ def case_badoptions(args):
 # A water/glycerol-like coupled scene that exercises every piece of state: fluid
 # (pressure, node fields, solve interval), plate friction (friction cap), added mass
 # (inverse inertial mass), PC reuse (solver history).
-REL = ["-cell_width", "0.005", "-cell_height", "0.008", "-grain_count", "1500", "-grain_impact_velocity", "0.3",
-       "-init_settle_time", "0.02", "-fluid_model", "darcy", "-fluid_viscosity", "2.26e-3",
+REL = BASE + ["-fluid_model", "darcy", "-fluid_viscosity", "2.26e-3",
        "-fluid_density", "1065", "-grain_density", "2500", "-fluid_added_mass", "-fluid_plate_drag", "-plate_friction", "0.3",
        "-fluid_solve_every", "10", "-pressure_reuse_pc", "5", "-pressure_ksp_rtol", "1e-10", "-dem_t_final", "1"]
 
@@ -325,9 +326,11 @@ def restart_diff(full, restarted, step):
 
 def case_restart(args):
     """Restart from a checkpoint. Same rank count (1 and 2): every later snapshot
-    bit-identical to the uninterrupted run (tolerance 0: the writing run rebuilds
-    its lists and makes its KSP fresh after each checkpoint, as the restarted run
-    starts). Other rank count (2 -> 1, 1 -> 2): the tolerance of fluid_parallel,
+    bit-identical to the uninterrupted run (tolerance 0: each module saves its whole state -
+    the grains with their positions at the last list rebuild, from which the restart
+    rebuilds the same lists; the pressure with the coefficient of its last preconditioner
+    build, from which the restart rebuilds the same preconditioner), and the run with
+    checkpoints bit-identical to one without (a checkpoint changes nothing). Other rank count (2 -> 1, 1 -> 2): the tolerance of fluid_parallel,
     whose derivation holds here (rtol 1e-10; 350 steps after the restart, fewer than
     its 400): position 1e-9 d, pressure 1e-8 of its range, solid fraction 1e-12.
     Incompatible checkpoints are refused naming what differs."""
@@ -336,6 +339,11 @@ def case_restart(args):
     ck = ["-checkpoint_every", "250", "-checkpoint_keep", "3"]
     for n in (1, 2):
         run(args, n, rel_opts(base) + ck + ["-out_dir", f"{base}/full{n}"])
+    run(args, 2, rel_opts(base) + ["-out_dir", f"{base}/nockpt2"])
+    for fa, fb in zip(snaps(f"{base}/full2"), snaps(f"{base}/nockpt2")):
+        d = snap_diff(fa, fb)
+        assert all(v == 0 for v in d.values()), f"checkpoints changed the run: {fa} {d}"
+    print(f"restart: a run with checkpoints every 250 steps equals one without, bit for bit ({len(snaps(f'{base}/nockpt2'))} snapshots)")
     for n in (1, 2):
         src = f"{base}/full{n}/checkpoints/ckpt_000000250.h5"
         for m in (1, 2):

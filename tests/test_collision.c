@@ -10,7 +10,7 @@ static const char help[] = "Verification of the contact law and the integrator (
  *  - Contact time is sampled on the step grid: |n dt - t_c| <= dt (+ O(dt^2)).
  *  - Energy error of velocity Verlet: bounded and O(dt^2); the order fitted over
  *    dt = t_c/10 ... t_c/320 must lie within 2 +- 0.3. */
-#include "grit.h"
+#include "run/run.h"
 
 typedef struct {
   PetscReal e, tc, dt, ebound, omega0;
@@ -29,14 +29,13 @@ static PetscErrorCode Collide(PetscInt wall, PetscReal steps_per_tc, Result *res
   PetscCall(PetscOptionsInsertString(NULL, opts));
   PetscCall(GritSimCreate(PETSC_COMM_WORLD, &sim));
   PetscCall(GritSimSetFromOptions(sim));
-  PetscCall(GritDomainSetUp(&sim->dom, sim->comm, &sim->par, sim->ct.rc));
-  PetscCall(GritContactSetUp(&sim->ct, &sim->par, &sim->dom));
+  PetscCall(GritSimSetUpModules(sim));
   {
     const PetscReal a = 0.5e-3, gap = 0.3e-3; /* start a bit apart, off the step grid */
-    if (wall) PetscCall(GritSimAddGrain(sim, 0, 0.01, a + gap, 0, -v0, a));
+    if (wall) PetscCall(GritDemAddGrain(&sim->dem, 0, 0.01, a + gap, 0, -v0, a));
     else {
-      PetscCall(GritSimAddGrain(sim, 0, 0.01 - a - 0.5 * gap, 0.01, v0, 0, a));
-      PetscCall(GritSimAddGrain(sim, 1, 0.01 + a + 0.5 * gap, 0.01, -v0, 0, a));
+      PetscCall(GritDemAddGrain(&sim->dem, 0, 0.01 - a - 0.5 * gap, 0.01, v0, 0, a));
+      PetscCall(GritDemAddGrain(&sim->dem, 1, 0.01 + a + 0.5 * gap, 0.01, -v0, 0, a));
     }
   }
   PetscCall(GritSimPrime(sim));
@@ -44,14 +43,14 @@ static PetscErrorCode Collide(PetscInt wall, PetscReal steps_per_tc, Result *res
   for (PetscInt s = 0; s < 100000 && !done; s++) {
     PetscCall(GritSimStep(sim));
     if (wall) {
-      PetscCall(GritSimGatherById(sim, GR_Y, pos));
-      PetscCall(GritSimGatherById(sim, GR_VY, vel));
+      PetscCall(GritDemGatherById(&sim->dem, GR_Y, pos));
+      PetscCall(GritDemGatherById(&sim->dem, GR_VY, vel));
       inside = pos[0] < 0.5e-3;
       if (!inside && nover) { vafter = vel[0]; done = 1; }
     } else {
       PetscReal x[2];
-      PetscCall(GritSimGatherById(sim, GR_X, x));
-      PetscCall(GritSimGatherById(sim, GR_VX, vel));
+      PetscCall(GritDemGatherById(&sim->dem, GR_X, x));
+      PetscCall(GritDemGatherById(&sim->dem, GR_VX, vel));
       inside = x[1] - x[0] < 1e-3;
       if (!inside && nover) { vafter = vel[1] - vel[0]; done = 1; }
     }
@@ -59,14 +58,14 @@ static PetscErrorCode Collide(PetscInt wall, PetscReal steps_per_tc, Result *res
   }
   PetscCheck(done, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "collision did not finish");
   {
-    const PetscReal m    = sim->par.rho_m * PETSC_PI * 0.25e-6 * sim->par.h;
+    const PetscReal m    = sim->dem.par.rho_m * PETSC_PI * 0.25e-6 * sim->dem.par.h;
     const PetscReal meff = wall ? m : 0.5 * m;
-    const PetscReal z = sim->par.zeta, w0 = PetscSqrtReal(sim->par.k / meff);
+    const PetscReal z = sim->dem.par.zeta, w0 = PetscSqrtReal(sim->dem.par.k / meff);
     res->omega0 = w0;
-    res->tc     = PETSC_PI / (w0 * PetscSqrtReal(1 - z * z)) - nover * sim->ct.dt; /* error */
-    res->e      = vafter / vbefore - sim->par.e; /* error */
-    res->dt     = sim->ct.dt;
-    res->ebound = (1 + sim->par.e) * 2 * z * w0 * sim->ct.dt;
+    res->tc     = PETSC_PI / (w0 * PetscSqrtReal(1 - z * z)) - nover * sim->dem.dt; /* error */
+    res->e      = vafter / vbefore - sim->dem.par.e; /* error */
+    res->dt     = sim->dem.dt;
+    res->ebound = (1 + sim->dem.par.e) * 2 * z * w0 * sim->dem.dt;
   }
   PetscCall(GritSimDestroy(&sim));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -87,19 +86,44 @@ static PetscErrorCode EnergyError(PetscReal steps_per_tc, PetscReal *err)
   PetscCall(PetscOptionsInsertString(NULL, opts));
   PetscCall(GritSimCreate(PETSC_COMM_WORLD, &sim));
   PetscCall(GritSimSetFromOptions(sim));
-  PetscCall(GritDomainSetUp(&sim->dom, sim->comm, &sim->par, sim->ct.rc));
-  PetscCall(GritContactSetUp(&sim->ct, &sim->par, &sim->dom));
-  PetscCall(GritSimAddGrain(sim, 0, 0.0010, 0.002, 0.10, 0, 0.40e-3));
-  PetscCall(GritSimAddGrain(sim, 1, 0.0035, 0.002, -0.03, 0, 0.60e-3));
-  PetscCall(GritSimAddGrain(sim, 2, 0.0060, 0.002, 0.05, 0, 0.50e-3));
+  PetscCall(GritSimSetUpModules(sim));
+  PetscCall(GritDemAddGrain(&sim->dem, 0, 0.0010, 0.002, 0.10, 0, 0.40e-3));
+  PetscCall(GritDemAddGrain(&sim->dem, 1, 0.0035, 0.002, -0.03, 0, 0.60e-3));
+  PetscCall(GritDemAddGrain(&sim->dem, 2, 0.0060, 0.002, 0.05, 0, 0.50e-3));
   PetscCall(GritSimPrime(sim));
-  PetscCall(GritSimEnergy(sim, &e0));
-  while (sim->t < 0.2) {
+  PetscCall(GritDemEnergy(&sim->dem, &e0));
+  while (sim->dem.t < 0.2) {
     PetscCall(GritSimStep(sim));
-    PetscCall(GritSimEnergy(sim, &e));
+    PetscCall(GritDemEnergy(&sim->dem, &e));
     emax = PetscMax(emax, PetscAbsReal(e - e0) / e0);
   }
   *err = emax;
+  PetscCall(GritSimDestroy(&sim));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The elastic energy of a grain pressed into a moving floor: the wall law is the one the forces
+ * use (overlap r - (y - floor_y)), so the energy is k delta^2 / 2 exactly, whatever the floor's
+ * position (round-off: a few ulps of it). */
+static PetscErrorCode FloorEnergy(PetscInt *fails)
+{
+  GritSim         sim;
+  const PetscReal a = 0.5e-3, delta = 2e-6;
+  PetscReal       e, k;
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsClear(NULL));
+  PetscCall(PetscOptionsInsertString(NULL, "-cell_width 0.02 -cell_height 0.02 -grain_count 1 -grain_diameter 1e-3 -grain_spread 0 -grain_stiffness 1000 -grain_gravity 0 -init_type none -cell_floor_velocity -0.01"));
+  PetscCall(GritSimCreate(PETSC_COMM_WORLD, &sim));
+  PetscCall(GritSimSetFromOptions(sim));
+  PetscCall(GritSimSetUpModules(sim));
+  sim->dem.t = 0.05; /* the floor has moved down by 0.5 mm */
+  PetscCall(GritDemAddGrain(&sim->dem, 0, 0.01, -0.5e-3 + a - delta, 0, 0, a));
+  PetscCall(GritSimPrime(sim));
+  PetscCall(GritDemEnergy(&sim->dem, &e));
+  k = sim->dem.par.k;
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "grain on a moving floor (floor at %g m, overlap %g m): elastic energy %.10e J, k delta^2/2 = %.10e J\n", (double)sim->dem.floor_y, (double)delta, (double)e, (double)(0.5 * k * delta * delta)));
+  /* the overlap comes from coordinates of ~1e-3 m: a few ulps (1e-19 m) each, 1e-13 of delta; 1e-10 leaves room */
+  if (!(PetscAbsReal(e - 0.5 * k * delta * delta) <= 1e-10 * 0.5 * k * delta * delta)) (*fails)++;
   PetscCall(GritSimDestroy(&sim));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -134,6 +158,7 @@ int main(int argc, char **argv)
       if (PetscAbsReal(order - 2) > 0.3) fails++;
     }
   }
+  PetscCall(FloorEnergy(&fails));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s\n", fails ? "FAILED" : "PASSED"));
   PetscCall(PetscFinalize());
   return fails ? 1 : 0;

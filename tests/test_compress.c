@@ -26,9 +26,9 @@ static const char help[] = "Verification of the compressible Darcy pressure Grit
  *  - Ranks: both runs solve the same discrete system with Newton to ||F|| <= 1e-12 ||F0||
  *    and GMRES to 1e-12; the difference is bounded by those residuals times the condition
  *    of the step matrix, below 1e-8 of the solution. */
-#include "grit.h"
-#include "compress.h"
-#include "pressure.h"
+#include "fluid/grid.h"
+#include "fluid/compress.h"
+#include "fluid/pressure.h"
 #include "check.h"
 
 
@@ -86,7 +86,7 @@ static PetscErrorCode FillFields(Grid *g, FieldFn fn, PetscReal t, Vec Floc)
       a[j][i][GF_RS] = rs;
       a[j][i][GF_UX] = ux;
       a[j][i][GF_UY] = uy;
-      a[j][i][GF_C]  = c;
+      a[j][i][GF_KMU]  = c;
     }
   PetscCall(DMDAVecRestoreArrayDOF(g->daf, G, &a));
   PetscCall(DMGlobalToLocal(g->daf, G, INSERT_VALUES, Floc));
@@ -368,7 +368,7 @@ static PetscErrorCode TestIncompressibleLimit(void)
         if (j > 0) out -= 0.5 * (PU(j, i, GF_UY) + PU(j - 1, i, GF_UY)) * lx;
 #undef PU
         fa[j][i] = -out;
-        ca[j][i] = a[j][i][GF_C];
+        ca[j][i] = a[j][i][GF_KMU];
       }
     PetscCall(DMDAVecRestoreArray(g.da, cvec, &ca));
     PetscCall(DMDAVecRestoreArray(g.da, f, &fa));
@@ -601,7 +601,6 @@ int main(int argc, char **argv)
 {
   PetscFunctionBeginUser;
   PetscCall(PetscInitialize(&argc, &argv, NULL, help));
-  PetscCall(GritLogRegister());
   PetscCall(TightSolvers());
   PetscCall(TestJacobian());
   PetscCall(TestDiffusion());

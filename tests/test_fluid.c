@@ -14,8 +14,8 @@ static const char help[] = "Darcy coupling (incompressible limit), verification:
  * about a decade per node spacing (measured: 2e-2 three spacings in, 2e-3 at
  * five, 7e-6 at ten): grains ten spacings from both edges must move at U
  * within 1e-4 relative. */
-#include "grit.h"
-#include "pressure.h"
+#include "run/run.h"
+#include "fluid/fluid_impl.h"
 #include <math.h>
 
 static PetscErrorCode MakeSim(const char *opts, GritSim *sim)
@@ -25,9 +25,7 @@ static PetscErrorCode MakeSim(const char *opts, GritSim *sim)
   PetscCall(PetscOptionsInsertString(NULL, opts));
   PetscCall(GritSimCreate(PETSC_COMM_WORLD, sim));
   PetscCall(GritSimSetFromOptions(*sim));
-  PetscCall(GritDomainSetUp(&(*sim)->dom, (*sim)->comm, &(*sim)->par, (*sim)->ct.rc));
-  PetscCall(GritContactSetUp(&(*sim)->ct, &(*sim)->par, &(*sim)->dom));
-  PetscCall(GritFluidSetUp(&(*sim)->fl, &(*sim)->dom));
+  PetscCall(GritSimSetUpModules(*sim));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -42,12 +40,12 @@ static PetscErrorCode Conservation(PetscInt *fails)
   PetscCall(GritSimSetFromOptions(sim));
   PetscCall(GritSimSetUp(sim));
   for (PetscInt s = 0; s < 200; s++) PetscCall(GritSimStep(sim));
-  PetscCall(GritFluidDeposit(&sim->fl, &sim->dom, &sim->par, &sim->gr));
-  for (PetscInt k = 0; k < 3; k++) err[k] = PetscAbsReal(sim->fl.dep_grid[k] - sim->fl.dep_grains[k]) / PetscMax(PetscAbsReal(sim->fl.dep_grains[k]), PETSC_SMALL * sim->fl.dep_grains[0]);
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "deposition: solid area %.15e m^2 (grains) vs %.15e (nodes): rel. error %.2e; momentum x %.2e, y %.2e (rel.)\n", (double)sim->fl.dep_grains[0], (double)sim->fl.dep_grid[0], (double)err[0], (double)err[1], (double)err[2]));
+  PetscCall(GritFluidDeposit(sim->fl, &sim->dem));
+  for (PetscInt k = 0; k < 3; k++) err[k] = PetscAbsReal(sim->fl->dep_grid[k] - sim->fl->dep_grains[k]) / PetscMax(PetscAbsReal(sim->fl->dep_grains[k]), PETSC_SMALL * sim->fl->dep_grains[0]);
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "deposition: solid area %.15e m^2 (grains) vs %.15e (nodes): rel. error %.2e; momentum x %.2e, y %.2e (rel.)\n", (double)sim->fl->dep_grains[0], (double)sim->fl->dep_grid[0], (double)err[0], (double)err[1], (double)err[2]));
   /* round-off of summing ~4N terms of one sign: 4 N eps is a strict bound */
   for (PetscInt k = 0; k < 3; k++)
-    if (err[k] > 4 * sim->par.N * PETSC_MACHINE_EPSILON) (*fails)++;
+    if (err[k] > 4 * sim->dem.par.N * PETSC_MACHINE_EPSILON) (*fails)++;
   PetscCall(GritSimDestroy(&sim));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -63,21 +61,21 @@ static PetscErrorCode Plug(PetscInt *fails)
   PetscCall(PetscSNPrintf(opts, sizeof(opts), "-cell_width %.17g -cell_height %.17g -grain_diameter %.17g -grain_spread 0 -grain_density 2500 -fluid_density 1065 -fluid_model darcy -fluid_viscosity 2.26e-3 -grain_stiffness 50 -init_type none -da_grid_x 17 -da_grid_y 97 -pressure_ksp_rtol 1e-12 -dem_steps_per_contact 20 -grain_count %d",
                           16 * 2.5 * d, 96 * 2.5 * d, d, 32 * ny));
   PetscCall(MakeSim(opts, &sim));
-  hx = sim->dom.hx;
-  hy = sim->dom.hy;
+  hx = sim->dem.dom.hx;
+  hy = sim->dem.dom.hy;
   nx = 32;
   a  = 0.5 * d;
   for (PetscInt j = 0; j < ny; j++)
-    for (PetscInt i = 0; i < nx; i++) PetscCall(GritSimAddGrain(sim, id++, (i + 0.5) * 0.5 * hx, 40 * hy + (j + 0.5) * 0.5 * hy, 0, 0, a));
-  rs    = sim->fl.f3d * 4 * PETSC_PI * a * a / (hx * hy);
-  kappa = sim->fl.a_perm * sim->fl.a_perm * PetscPowRealInt(1 - rs, 3) / (9 * sim->fl.K_cc * rs * rs);
-  U     = -kappa * (sim->par.rho_m - sim->par.rho_f) * sim->par.g * rs / sim->fl.mu;
-  tau   = sim->par.rho_m * kappa * rs / sim->fl.mu;
+    for (PetscInt i = 0; i < nx; i++) PetscCall(GritDemAddGrain(&sim->dem, id++, (i + 0.5) * 0.5 * hx, 40 * hy + (j + 0.5) * 0.5 * hy, 0, 0, a));
+  rs    = sim->fl->f3d * 4 * PETSC_PI * a * a / (hx * hy);
+  kappa = sim->fl->a_perm * sim->fl->a_perm * PetscPowRealInt(1 - rs, 3) / (9 * sim->fl->K_cc * rs * rs);
+  U     = -kappa * (sim->dem.par.rho_m - sim->dem.par.rho_f) * sim->dem.par.g * rs / sim->fl->mu;
+  tau   = sim->dem.par.rho_m * kappa * rs / sim->fl->mu;
   PetscCall(GritSimPrime(sim));
-  while (sim->t < 40 * tau) PetscCall(GritSimStep(sim));
+  while (sim->dem.t < 40 * tau) PetscCall(GritSimStep(sim));
   /* interior grains: 10 node spacings (20 grain rows) from the band's edges */
   {
-    const GritGrains *g = &sim->gr;
+    const GritGrains *g = &sim->dem.gr;
     for (PetscInt i = 0; i < g->nown; i++) {
       const PetscInt row = g->in[GI_ID][i] / nx;
       if (row < 20 || row > ny - 21) continue;
@@ -92,7 +90,7 @@ static PetscErrorCode Plug(PetscInt *fails)
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &vmax, 1, MPIU_REAL, MPIU_MAX, PETSC_COMM_WORLD));
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &vmin, 1, MPIU_REAL, MPIU_MIN, PETSC_COMM_WORLD));
   vmean = vsum[0] / vsum[1];
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "plug: rho_s %.4f, kappa %.4e m^2, tau %.3e s, t %.3e s (%" PetscInt_FMT " steps); U = %.8e m/s, interior grains %.8e m/s (min %.8e, max %.8e): rel. error %.2e\n", (double)rs, (double)kappa, (double)tau, (double)sim->t, sim->step, (double)U, (double)vmean, (double)vmin,
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "plug: rho_s %.4f, kappa %.4e m^2, tau %.3e s, t %.3e s (%" PetscInt_FMT " steps); U = %.8e m/s, interior grains %.8e m/s (min %.8e, max %.8e): rel. error %.2e\n", (double)rs, (double)kappa, (double)tau, (double)sim->dem.t, sim->dem.step, (double)U, (double)vmean, (double)vmin,
                         (double)vmax, (double)PetscAbsReal(vmean / U - 1)));
   if (PetscAbsReal(vmin / U - 1) > 1e-4 || PetscAbsReal(vmax / U - 1) > 1e-4) (*fails)++;
   PetscCall(GritSimDestroy(&sim));
@@ -105,10 +103,10 @@ static PetscErrorCode Invalid(PetscInt *fails)
   PetscErrorCode ierr;
   PetscFunctionBeginUser;
   PetscCall(MakeSim("-cell_width 0.005 -cell_height 0.005 -grain_count 2 -init_type none -fluid_model darcy", &sim));
-  PetscCall(GritSimAddGrain(sim, 0, 0.001, 0.001, 0, 0, 7e-5));
-  PetscCall(GritSimAddGrain(sim, 1, 0.002, 0.001, (PetscReal)NAN, 0, 7e-5));
+  PetscCall(GritDemAddGrain(&sim->dem, 0, 0.001, 0.001, 0, 0, 7e-5));
+  PetscCall(GritDemAddGrain(&sim->dem, 1, 0.002, 0.001, (PetscReal)NAN, 0, 7e-5));
   PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
-  ierr = GritSimCheckGrains(sim);
+  ierr = GritDemCheckGrains(&sim->dem);
   PetscCall(PetscPopErrorHandler());
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "invalid grain (NaN velocity): %s\n", ierr ? "refused" : "NOT refused"));
   if (!ierr) (*fails)++;

@@ -15,7 +15,8 @@ static const char help[] = "Janssen: a column of grains sliding down along the p
  * packings (seeds): 6.4 % per slab. s_inf averages ~15 saturated slabs (~2 %,
  * allowed 10 %); l rests on the ~3 slabs of the rise (6.4 %/sqrt(3) with a
  * leverage of ~2 is ~7 %: allowed 15 %, as one packing alone was seen 17 % off). */
-#include "grit.h"
+#include "run/run.h"
+#include "dem/dem_impl.h"
 
 /* One packing (seed): settle, slide on the descending floor, add its slab stresses. */
 static PetscErrorCode Column(PetscInt seed, PetscInt NS, PetscReal dz, PetscReal d, PetscReal W, PetscReal *sxx, PetscReal *syy, PetscReal *Hsum, PetscReal *phisum, GritParams *par, GritPlate *pl, int argc, char **argv)
@@ -34,11 +35,11 @@ static PetscErrorCode Column(PetscInt seed, PetscInt NS, PetscReal dz, PetscReal
   PetscCall(GritSimSetUp(sim));
   /* the floor moves down slowly: the whole column slides along the plates, so
      every grain's friction is at its cap (kinetic) - Janssen's assumption */
-  while (sim->t < 0.06) PetscCall(GritSimStep(sim));
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "seed %d: column sliding on a floor at %g m/s for %g s (%" PetscInt_FMT " steps)\n", (int)seed, (double)sim->par.floor_v, (double)sim->t, sim->step));
+  while (sim->dem.t < 0.06) PetscCall(GritSimStep(sim));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "seed %d: column sliding on a floor at %g m/s for %g s (%" PetscInt_FMT " steps)\n", (int)seed, (double)sim->dem.par.floor_v, (double)sim->dem.t, sim->dem.step));
   {
-    const GritGrains  *g = &sim->gr;
-    const GritContact *ct = &sim->ct;
+    const GritGrains  *g = &sim->dem.gr;
+    const struct _n_GritContact *ct = sim->dem.ct;
     const PetscReal   *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R];
     for (PetscInt i = 0; i < g->nown; i++) ytop = PetscMax(ytop, y[i] + r[i]);
     PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &ytop, 1, MPIU_REAL, MPIU_MAX, PETSC_COMM_WORLD));
@@ -50,7 +51,7 @@ static PetscErrorCode Column(PetscInt seed, PetscInt NS, PetscReal dz, PetscReal
         const PetscInt  j  = ct->nbr[q];
         const PetscReal lx = x[i] - x[j], ly = y[i] - y[j], rs = r[i] + r[j], l2 = lx * lx + ly * ly;
         if (l2 < rs * rs) {
-          const PetscReal l = PetscSqrtReal(l2), f = sim->par.k * (rs - l) / l; /* F = f (lx, ly) */
+          const PetscReal l = PetscSqrtReal(l2), f = sim->dem.par.k * (rs - l) / l; /* F = f (lx, ly) */
           const PetscReal yc = y[j] + ly * r[j] / rs, w = (i < g->nown && j < g->nown) ? 1 : 0.5;
           const PetscInt  b  = (PetscInt)((ytop - yc) / dz);
           if (b >= 0 && b < NS) {
@@ -61,11 +62,12 @@ static PetscErrorCode Column(PetscInt seed, PetscInt NS, PetscReal dz, PetscReal
       }
     }
     for (PetscInt i = 0; i < g->nown; i++) { /* side walls: branch a, force k ov, horizontal */
-      const PetscReal ol = r[i] - x[i], orr = x[i] + r[i] - sim->par.W;
-      const PetscInt  b  = (PetscInt)((ytop - y[i]) / dz);
+      PetscReal      o[4];
+      const PetscInt b = (PetscInt)((ytop - y[i]) / dz);
+      GritWallOverlaps(x[i], y[i], r[i], sim->dem.par.W, sim->dem.par.H, sim->dem.floor_y, o);
       if (b >= 0 && b < NS) {
-        if (ol > 0) lsxx[b] += (r[i] - ol) * sim->par.k * ol;
-        if (orr > 0) lsxx[b] += (r[i] - orr) * sim->par.k * orr;
+        if (o[0] > 0) lsxx[b] += (r[i] - o[0]) * sim->dem.par.k * o[0];
+        if (o[1] > 0) lsxx[b] += (r[i] - o[1]) * sim->dem.par.k * o[1];
       }
       phiA += PETSC_PI * r[i] * r[i];
     }
@@ -73,13 +75,13 @@ static PetscErrorCode Column(PetscInt seed, PetscInt NS, PetscReal dz, PetscReal
     PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, lsyy, (PetscMPIInt)NS, MPIU_REAL, MPIU_SUM, PETSC_COMM_WORLD));
     PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &phiA, 1, MPIU_REAL, MPIU_SUM, PETSC_COMM_WORLD));
     for (PetscInt b = 0; b < NS; b++) {
-      sxx[b] += lsxx[b] / (W * dz * sim->par.h);
-      syy[b] += lsyy[b] / (W * dz * sim->par.h);
+      sxx[b] += lsxx[b] / (W * dz * sim->dem.par.h);
+      syy[b] += lsyy[b] / (W * dz * sim->dem.par.h);
     }
     *Hsum += ytop;
     *phisum += phiA / (W * ytop);
-    *par = sim->par;
-    *pl  = sim->pl;
+    *par = sim->dem.par;
+    *pl  = sim->dem.pl;
   }
   PetscCall(GritSimDestroy(&sim));
   PetscFunctionReturn(PETSC_SUCCESS);

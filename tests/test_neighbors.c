@@ -2,7 +2,8 @@ static const char help[] = "Cell lists and the Verlet list against brute force, 
                            "A falling, colliding gas of grains; after every rebuild every pair within\n"
                            "r_i + r_j + skin, and after every step every pair in contact, must be listed\n"
                            "exactly once (no tolerance: a missing pair is a wrong force).\n";
-#include "grit.h"
+#include "run/run.h"
+#include "dem/dem_impl.h"
 
 int main(int argc, char **argv)
 {
@@ -16,10 +17,10 @@ int main(int argc, char **argv)
   PetscCall(GritSimSetUp(sim));
   for (PetscInt s = 0; s < 2000; s++) {
     PetscInt np, nm, v[3];
-    const PetscBool rebuilt = (PetscBool)(sim->ct.nbuilds != built);
-    built = sim->ct.nbuilds;
+    const PetscBool rebuilt = (PetscBool)(sim->dem.ct->nbuilds != built);
+    built = sim->dem.ct->nbuilds;
     if (!rebuilt && s % 10) { PetscCall(GritSimStep(sim)); continue; }
-    PetscCall(GritContactListBrute(&sim->ct, &sim->gr, rebuilt ? sim->ct.skin : 0, &np, &nm));
+    PetscCall(GritContactListBrute(sim->dem.ct, &sim->dem.gr, rebuilt ? sim->dem.skin : 0, &np, &nm));
     v[0] = np; v[1] = nm; v[2] = 1;
     PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, v, 3, MPIU_INT, MPI_SUM, PETSC_COMM_WORLD));
     npairs_total += v[0];
@@ -30,7 +31,7 @@ int main(int argc, char **argv)
     }
     PetscCall(GritSimStep(sim));
   }
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%" PetscInt_FMT " checks, %" PetscInt_FMT " pair checks, %" PetscInt_FMT " rebuilds, %d ranks: %s\n", checks, npairs_total, sim->ct.nbuilds, (int)sim->dom.size, fails ? "FAILED" : "PASSED"));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%" PetscInt_FMT " checks, %" PetscInt_FMT " pair checks, %" PetscInt_FMT " rebuilds, %d ranks: %s\n", checks, npairs_total, sim->dem.ct->nbuilds, (int)sim->dem.dom.size, fails ? "FAILED" : "PASSED"));
   PetscCall(GritSimDestroy(&sim));
   PetscCall(PetscFinalize());
   return fails ? 1 : 0;

@@ -23,7 +23,7 @@ static const char help[] = "Verification of the incompressible Darcy pressure so
  *    generous window, not derived) and its deviation from 2 must not exceed that of the
  *    coarsest pair + 0.02 (the order converges to 2: the sharper check). The solver error bound
  *    must be below 1 % of the discretisation error on every grid, so it cannot pollute it. */
-#include "pressure.h"
+#include "fluid/pressure.h"
 #include "check.h"
 
 typedef struct {

@@ -63,7 +63,6 @@ OPTIONAL_ATTRS = {
 GRAIN_VECTORS = ("position", "velocity")
 GRAIN_SCALARS = ("radius",)
 GRAIN_INTEGERS = ("id", "layer", "tracer")
-FIELD_NAMES = ("solid_fraction", "pressure", "grain_velocity")
 
 
 class GritFormatError(ValueError):
@@ -336,7 +335,17 @@ def _read_fields_group(h5, path: str) -> Optional[Fields]:
         raise GritFormatError(f"{path}: /fields is not a group")
     data = {}
     shape2 = None
-    for name in grp.keys():
+    # grit writes the list of its fields (one table in the C code) as /fields/field_names;
+    # files without it (other writers) are read by their datasets
+    names = list(grp.keys())
+    if "field_names" in grp.attrs:
+        listed = grp.attrs["field_names"]
+        listed = listed.decode() if isinstance(listed, bytes) else str(listed)
+        names = [n for n in listed.split(",") if n]
+        missing = [n for n in names if n not in grp]
+        if missing:
+            raise GritFormatError(f"{path}: /fields lists {missing} in field_names but has no such dataset")
+    for name in names:
         obj = grp[name]
         if not hasattr(obj, "dtype"):
             continue

@@ -74,6 +74,24 @@ def test_fields_group(tmp_path):
     assert x.size == mx and y.size == my and x[-1] == pytest.approx(4 * 0.0125)
 
 
+def test_field_names_attribute(tmp_path):
+    """grit lists its fields in /fields/field_names (one table in the C code): the reader takes
+    exactly those, and refuses a list that names a dataset the file does not have"""
+    n, mx, my = 10, 5, 4
+    pos, vel, rad = _grains(n)
+    phi = np.ones((my, mx))
+    p = tmp_path / "snap_00000.h5"
+    write_snapshot(p, pos, vel, rad, time=0.0, step=0, fields=dict(solid_fraction=phi, pressure=2 * phi),
+                   spacing=(0.0125, 0.0267), origin=(0.0, 0.0), **GEOM)
+    with h5py.File(p, "a") as h5:
+        h5["fields"].attrs["field_names"] = np.bytes_("pressure")
+    assert sorted(read_snapshot(p, fields=True).fields.data) == ["pressure"]
+    with h5py.File(p, "a") as h5:
+        h5["fields"].attrs["field_names"] = np.bytes_("pressure,permeability_over_mu")
+    with pytest.raises(GritFormatError, match="permeability_over_mu"):
+        read_snapshot(p, fields=True)
+
+
 def _corrupt(tmp_path, edit):
     pos, vel, rad = _grains(10)
     p = tmp_path / "snap_00000.h5"

@@ -6,7 +6,7 @@ static const char help[] = "Benchmark of the Darcy pressure solve (GritPressure)
                            "Options: -bench_mx, -bench_my (nodes), -bench_width, -bench_height (m), -bench_reps,\n"
                            "-bench_change (-), and every -pressure_ option.\n";
 
-#include "pressure.h"
+#include "fluid/pressure.h"
 
 typedef struct {
   PetscReal W, H;    /* cell (m) */

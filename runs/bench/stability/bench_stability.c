@@ -5,8 +5,8 @@ static const char help[] = "Stability stress test of the compressible pressure (
                            "(max <= initial max) and monotone (min >= initial min, no ringing) and the error at\n"
                            "the final time against a fine BDF2 reference.\n"
                            "Options: -mx, -my (nodes), -grain_dt (s), -nsteps (fluid steps per run), -schemes (list)\n";
-#include "grit.h"
-#include "compress.h"
+#include "fluid/grid.h"
+#include "fluid/compress.h"
 
 typedef struct {
   DM        daf;
@@ -28,7 +28,7 @@ static PetscErrorCode Fields(Grid *g, PetscReal rs, PetscReal c, Vec Floc)
   for (PetscInt j = ys; j < ys + ym; j++)
     for (PetscInt i = xs; i < xs + xm; i++) {
       a[j][i][GF_RS] = rs;
-      a[j][i][GF_C]  = c;
+      a[j][i][GF_KMU]  = c;
     }
   PetscCall(DMDAVecRestoreArrayDOF(g->daf, G, &a));
   PetscCall(DMGlobalToLocal(g->daf, G, INSERT_VALUES, Floc));
@@ -109,7 +109,6 @@ int main(int argc, char **argv)
   PetscReal K = 101325, mu = 1.82e-5, a = 70e-6, rs = 0.15, kcc = 5, gdt = 5.37e-7, kappa, c, D, mult[3] = {10, 100, 1000};
   PetscFunctionBeginUser;
   PetscCall(PetscInitialize(&argc, &argv, NULL, help));
-  PetscCall(GritLogRegister());
   g.Mx = 29;
   g.My = 49;
   PetscCall(PetscOptionsGetInt(NULL, NULL, "-mx", &g.Mx, NULL));

@@ -15,7 +15,9 @@
 #pragma once
 #include <petscksp.h>
 #include <petscdmda.h>
-#include "compat.h"
+#include "../util/util.h"
+
+extern const GritOptionTable GritPressureOptions;
 
 typedef struct _n_GritPressure *GritPressure;
 
@@ -35,4 +37,6 @@ PetscErrorCode GritPressureSetUp(GritPressure P);            /* build the precon
 PetscErrorCode GritPressureGetKSP(GritPressure P, KSP *ksp); /* the KSP (prefix pressure_), for tuning and tests */
 PetscErrorCode GritPressureGetScale(GritPressure P, PetscReal *cscale); /* the row scale: matrix stored as A / cscale */
 PetscErrorCode GritPressureSetReuse(GritPressure P, PetscInt n);       /* as -pressure_reuse_pc n (>= 1) */
-PetscErrorCode GritPressureResetHistory(GritPressure P);             /* the next solve behaves as the first after Create */
+/* checkpoint: the coefficient of the last preconditioner build (borrowed) and the updates since */
+PetscErrorCode GritPressureGetHistory(GritPressure P, Vec *cbuild, PetscInt *since_build, PetscBool *built);
+PetscErrorCode GritPressureSetHistory(GritPressure P, Vec cbuild, PetscInt since_build, PetscBool built);

@@ -1,7 +1,8 @@
 /* Compressible Darcy pressure with PETSc TS: see compress.h for the equations and the
  * discretisation, docs/compressible.md for the verification and the choice of defaults. */
-#include "grit.h"
 #include "compress.h"
+#include "grid.h"
+#include <stddef.h>
 
 struct _n_GritCompress {
   MPI_Comm  comm;
@@ -27,7 +28,10 @@ struct _n_GritCompress {
 
 static PetscLogEvent GC_Step;
 
-static inline PetscReal EdgeFactor(PetscInt i, PetscInt M) { return (i == 0 || i == M - 1) ? 0.5 : 1.0; }
+static const GritOption CompressOpts[] = {
+  {"-mass_rtol", GRIT_OPT_REAL, offsetof(struct _n_GritCompress, mass_rtol), 0, 1e-11, NULL, 0, 1, GRIT_OPT_LO_OPEN | GRIT_OPT_HI_OPEN, "-", "Newton stops when a step's fluid-mass error bound dt sqrt(N) |F|_2 is below this fraction of the fluid mass", NULL, NULL},
+};
+const GritOptionTable GritCompressOptions = {"compress_", "Compressible pressure solver (TS)", CompressOpts, GRIT_NOPTS(CompressOpts), "And every TS/SNES/KSP/PC option under -compress_ (-compress_ts_type bdf|cn|theta|beuler|arkimex, -compress_ts_monitor, -compress_snes_converged_reason, ...): docs/compressible.md."};
 
 /* fields at one node, interpolated in time with weight al of the new ones */
 typedef struct {
@@ -41,7 +45,7 @@ static inline Node NodeAt(const PetscScalar *o, const PetscScalar *n, PetscReal 
   f.phi = 1 - PetscMin(rs, rsmax);
   f.ux  = (1 - al) * PetscRealPart(o[GF_UX]) + al * PetscRealPart(n[GF_UX]);
   f.uy  = (1 - al) * PetscRealPart(o[GF_UY]) + al * PetscRealPart(n[GF_UY]);
-  f.c   = (1 - al) * PetscRealPart(o[GF_C]) + al * PetscRealPart(n[GF_C]);
+  f.c   = (1 - al) * PetscRealPart(o[GF_KMU]) + al * PetscRealPart(n[GF_KMU]);
   return f;
 }
 
@@ -104,7 +108,7 @@ static PetscErrorCode EvalEnd(GritCompress C, Eval *e)
 static inline void Row(const Eval *e, PetscInt i, PetscInt j, PetscReal *r, PetscReal *diag, MatStencil col[4], PetscScalar v[4], PetscInt *nc)
 {
   const Node      a  = NodeAt(e->o[j][i], e->n[j][i], e->al, e->rsm);
-  const PetscReal lx = e->hy * EdgeFactor(j, e->My), ly = e->hx * EdgeFactor(i, e->Mx); /* lengths of the x- and y-faces */
+  const PetscReal lx = e->hy * GritEdgeFactor(j, e->My), ly = e->hx * GritEdgeFactor(i, e->Mx); /* lengths of the x- and y-faces */
   const PetscReal wa = PetscRealPart(e->x[j][i]), ra = PetscRealPart(e->rf[j][i]);
   const PetscInt  ni[4] = {i + 1, i - 1, i, i}, nj[4] = {j, j, j + 1, j - 1};
   const PetscBool in[4] = {(PetscBool)(i < e->Mx - 1), (PetscBool)(i > 0), (PetscBool)(j < e->My - 1), (PetscBool)(j > 0)};
@@ -143,7 +147,7 @@ static PetscErrorCode IFunctionLocal(DMDALocalInfo *info, PetscReal t, void *xx,
       PetscReal   r, diag;
       PetscInt    nc;
       Row(&e, i, j, &r, &diag, col, v, &nc);
-      f[j][i] = r + e.hx * e.hy * EdgeFactor(i, e.Mx) * EdgeFactor(j, e.My) * PetscRealPart(xdot[j][i]);
+      f[j][i] = r + e.hx * e.hy * GritEdgeFactor(i, e.Mx) * GritEdgeFactor(j, e.My) * PetscRealPart(xdot[j][i]);
     }
   PetscCall(EvalEnd(C, &e));
   PetscCall(PetscLogFlops(60.0 * info->xm * info->ym));
@@ -166,7 +170,7 @@ static PetscErrorCode IJacobianLocal(DMDALocalInfo *info, PetscReal t, void *xx,
       Row(&e, i, j, &r, &diag, col + 1, v + 1, &nc);
       row.i = col[0].i = i;
       row.j = col[0].j = j;
-      v[0]             = diag + shift * e.hx * e.hy * EdgeFactor(i, e.Mx) * EdgeFactor(j, e.My);
+      v[0]             = diag + shift * e.hx * e.hy * GritEdgeFactor(i, e.Mx) * GritEdgeFactor(j, e.My);
       PetscCall(MatSetValuesStencil(Jp, 1, &row, nc + 1, col, v, INSERT_VALUES));
     }
   PetscCall(EvalEnd(C, &e));
@@ -264,7 +268,7 @@ PetscErrorCode GritCompressCreate(DM daf, PetscReal hx, PetscReal hy, PetscReal 
     PetscCall(DMDAGetCorners(C->da, &xs, &ys, NULL, &xm, &ym, NULL));
     PetscCall(DMDAVecGetArray(C->da, C->area, &A));
     for (PetscInt j = ys; j < ys + ym; j++)
-      for (PetscInt i = xs; i < xs + xm; i++) A[j][i] = hx * hy * EdgeFactor(i, C->Mx) * EdgeFactor(j, C->My);
+      for (PetscInt i = xs; i < xs + xm; i++) A[j][i] = GritControlArea(hx, hy, i, j, C->Mx, C->My);
     PetscCall(DMDAVecRestoreArray(C->da, C->area, &A));
   }
   PetscCall(DMCreateLocalVector(C->da, &C->ref));
@@ -273,11 +277,7 @@ PetscErrorCode GritCompressCreate(DM daf, PetscReal hx, PetscReal hy, PetscReal 
   PetscCall(DMCreateLocalVector(daf, &C->Fold));
   PetscCall(VecDuplicate(C->Fold, &C->Fnew));
 
-  C->mass_rtol = 1e-11;
-  PetscOptionsBegin(C->comm, "compress_", "Compressible pressure (TS; also every -compress_ts_, -compress_snes_, -compress_ksp_, -compress_pc_ option)", "grit");
-  PetscCall(PetscOptionsReal("-mass_rtol", "Newton stops when a step's fluid-mass error bound dt sqrt(N) |F|_2 is below this fraction of the fluid mass (-)", "", C->mass_rtol, &C->mass_rtol, NULL));
-  PetscOptionsEnd();
-  PetscCheck(C->mass_rtol > 0 && C->mass_rtol < 1, C->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -compress_mass_rtol = %g is out of range: allowed (0, 1)", (double)C->mass_rtol);
+  PetscCall(GritOptionsRead(C->comm, &GritCompressOptions, C));
   PetscCall(PetscOptionsHasName(NULL, "compress_", "-snes_atol", &C->user_atol));
   PetscCall(CreateTS(C));
   *Cout = C;

@@ -8,7 +8,14 @@
  * Exchanges go in two stages, x then y (the y stage forwards x-ghosts, which
  * covers the diagonal neighbours), each with the left/right (down/up) rank only.
  */
-#include "grit.h"
+#include "dem_impl.h"
+#include <stddef.h>
+
+static const GritOption GridOpts[] = {
+  {"-spacing", GRIT_OPT_REAL, offsetof(GritDomain, lfac), 0, 2.5, NULL, 0, INFINITY, GRIT_OPT_LO_OPEN, "-", "Node spacing of the DMDA, in mean grain diameters", NULL, "> 0 (each subdomain must be >= 2 a_max + skin wide)"},
+  {"-mg_friendly", GRIT_OPT_BOOL, offsetof(GritDomain, mgf), 0, 1, NULL, 0, 0, 0, "-", "Round the number of intervals (within 5 %) to one with the largest power of 2, so geometric multigrid can coarsen", NULL, NULL},
+};
+const GritOptionTable GritGridOptions = {"grid_", "Fluid grid and decomposition", GridOpts, GRIT_NOPTS(GridOpts), "PETSc's -da_grid_x, -da_grid_y (nodes) and -da_processors_x, -da_processors_y (ranks) override the grid and the decomposition."};
 
 /* Region boundaries along one direction: n ranks owning l[] nodes of spacing h
  * (M nodes); cut[0] = -inf, cut[n] = +inf. Returns the smallest physical width. */
@@ -71,17 +78,11 @@ static PetscInt MGFriendly(PetscReal x, PetscBool mgf)
 PetscErrorCode GritDomainSetUp(GritDomain *dom, MPI_Comm comm, const GritParams *par, PetscReal rc)
 {
   PetscInt  Mx, My;
-  PetscBool mgf = PETSC_TRUE;
+  PetscBool mgf = dom->mgf;
   PetscFunctionBeginUser;
   dom->comm = comm;
   PetscCallMPI(MPI_Comm_rank(comm, &dom->rank));
   PetscCallMPI(MPI_Comm_size(comm, &dom->size));
-  dom->lfac = 2.5;
-  PetscOptionsBegin(comm, "grid_", "Fluid grid and decomposition (also -da_grid_x/y, -da_processors_x/y)", "grit");
-  PetscCall(PetscOptionsReal("-spacing", "Node spacing of the DMDA, in mean grain diameters (-)", "", dom->lfac, &dom->lfac, NULL));
-  PetscCall(PetscOptionsBool("-mg_friendly", "Round the number of intervals (within 5 %) to one with the largest power of 2, so geometric multigrid can coarsen (-)", "", mgf, &mgf, NULL));
-  PetscOptionsEnd();
-  PetscCheck(dom->lfac > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -grid_spacing = %g is out of range: allowed > 0", (double)dom->lfac);
   Mx = MGFriendly(par->W / (dom->lfac * par->d), mgf) + 1;
   My = MGFriendly(par->H / (dom->lfac * par->d), mgf) + 1;
   {
@@ -167,7 +168,7 @@ PetscErrorCode GritDomainMigrate(GritDomain *dom, GritGrains *g, PetscInt Ngloba
 {
   PetscInt nall;
   PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(GritLog.migrate, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritDemLog.migrate, 0, 0, 0, 0));
   g->nghost = 0;
   for (PetscInt stage = 0; stage < 2; stage++) {
     const PetscInt   lo = stage ? GD_DOWN : GD_LEFT, hi = stage ? GD_UP : GD_RIGHT;
@@ -209,7 +210,7 @@ PetscErrorCode GritDomainMigrate(GritDomain *dom, GritGrains *g, PetscInt Ngloba
   nall = g->nown;
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &nall, 1, MPIU_INT, MPI_SUM, dom->comm));
   PetscCheck(nall == Nglobal, dom->comm, PETSC_ERR_PLIB, "Grain count changed in migration: %" PetscInt_FMT " grains instead of %" PetscInt_FMT, nall, Nglobal);
-  PetscCall(PetscLogEventEnd(GritLog.migrate, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritDemLog.migrate, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -221,7 +222,7 @@ PetscErrorCode GritDomainRedistribute(GritDomain *dom, GritGrains *g, PetscInt N
   PetscInt    *dest, keep = 0, ntot = 0, nall;
   PetscReal   *sb, *rb;
   PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(GritLog.migrate, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritDemLog.migrate, 0, 0, 0, 0));
   g->nghost = 0;
   PetscCall(PetscCalloc4(dom->size, &scnt, dom->size, &rcnt, dom->size + 1, &sdsp, dom->size + 1, &rdsp));
   PetscCall(PetscMalloc1(g->nown + 1, &dest));
@@ -252,7 +253,7 @@ PetscErrorCode GritDomainRedistribute(GritDomain *dom, GritGrains *g, PetscInt N
   PetscCall(PetscFree2(sb, rb));
   PetscCall(PetscFree(dest));
   PetscCall(PetscFree4(scnt, rcnt, sdsp, rdsp));
-  PetscCall(PetscLogEventEnd(GritLog.migrate, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritDemLog.migrate, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -340,9 +341,9 @@ static PetscErrorCode GhostStages(GritDomain *dom, GritGrains *g, PetscBool full
 PetscErrorCode GritDomainGhostsBuild(GritDomain *dom, GritGrains *g)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(GritLog.ghost_build, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritDemLog.ghost_build, 0, 0, 0, 0));
   PetscCall(GhostStages(dom, g, PETSC_TRUE));
-  PetscCall(PetscLogEventEnd(GritLog.ghost_build, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritDemLog.ghost_build, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -350,9 +351,9 @@ PetscErrorCode GritDomainGhostsRefresh(GritDomain *dom, GritGrains *g)
 {
   PetscFunctionBeginUser;
   if (dom->size == 1) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(PetscLogEventBegin(GritLog.ghost_refresh, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritDemLog.ghost_refresh, 0, 0, 0, 0));
   PetscCall(GhostStages(dom, g, PETSC_FALSE));
-  PetscCall(PetscLogEventEnd(GritLog.ghost_refresh, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritDemLog.ghost_refresh, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -20,7 +20,7 @@
  * face means of v. No flux through the edges.
  *
  * The grain fields (phi, u, c) are taken from the box-stencil field DMDA of GritFluid (GF_NF dof,
- * GF_RS, GF_UX, GF_UY, GF_C) at the ends of each fluid step and interpolated linearly in time
+ * GF_RS, GF_UX, GF_UY, GF_KMU) at the ends of each fluid step and interpolated linearly in time
  * in between (so d phi/dt over a fluid step is the secant of the deposited solid fraction).
  *
  * Options (prefix -compress_): every TS/SNES/KSP/PC option (-compress_ts_type bdf|cn|theta|arkimex,
@@ -30,7 +30,9 @@
 #pragma once
 #include <petscts.h>
 #include <petscdmda.h>
-#include "compat.h"
+#include "../util/util.h"
+
+extern const GritOptionTable GritCompressOptions;
 
 typedef struct _n_GritCompress *GritCompress;
 

@@ -14,6 +14,9 @@
  * the same number, so p is unchanged and the KSP residual is in units of f / c = Pa.
  */
 #include "pressure.h"
+#include <petsc/private/petscimpl.h> /* PetscObjectStateGet */
+#include "grid.h"
+#include <stddef.h>
 
 struct _n_GritPressure {
   MPI_Comm     comm;
@@ -36,11 +39,23 @@ struct _n_GritPressure {
   PetscObjectState plast_state;
   PetscReal    bnorm;         /* ||b|| of the current solve (scaled rhs): the convergence reference */
   PetscReal    r0sum;         /* sum over the solves of ||b - A p_warm|| / ||b|| (warm-start quality) */
+  Vec          cbuild;    /* the coefficient of the last preconditioner build: what a restart rebuilds it from */
   PetscInt     mg_levels; /* > 0 when the PC is geometric MG */
   PetscInt     mg_max_coarse;
+  PetscInt     halvings; /* times (n-1) halves on this decomposition */
 };
 
 static PetscLogEvent GP_Assemble, GP_SetUp, GP_Solve;
+
+#define O(m) offsetof(struct _n_GritPressure, m)
+static const GritOption PressureOpts[] = {
+  {"-reuse_pc", GRIT_OPT_INT, O(reuse_n), 0, 1, NULL, 1, INFINITY, 0, "-", "Rebuild the preconditioner only every N coefficient updates, reuse it in between", NULL, NULL},
+  {"-warm_start", GRIT_OPT_BOOL, O(warm), 0, 1, NULL, 0, 0, 0, "-", "Use the previous pressure as the initial guess", NULL, NULL},
+  {"-scale", GRIT_OPT_BOOL, O(scale), 0, 1, NULL, 0, 0, 0, "-", "Store A and f divided by the mean of c = kappa/mu, so matrix entries are O(hy/hx)", NULL, NULL},
+  {"-mg_max_coarse", GRIT_OPT_INT, O(mg_max_coarse), 0, 2500, NULL, 4, INFINITY, 0, "nodes", "Geometric MG with automatic levels: largest coarse grid accepted", NULL, NULL},
+};
+#undef O
+const GritOptionTable GritPressureOptions = {"pressure_", "Incompressible pressure solver", PressureOpts, GRIT_NOPTS(PressureOpts), "And every KSP/PC option under -pressure_ (-pressure_ksp_rtol, -pressure_pc_type mg|gamg|hypre, -pressure_ksp_converged_reason, ...): docs/pressure.md."};
 
 static PetscErrorCode GritPressureRegisterEvents(void)
 {
@@ -60,7 +75,7 @@ PetscErrorCode GritPressureControlArea(DM da, PetscReal hx, PetscReal hy, PetscI
   PetscFunctionBeginUser;
   PetscCall(DMDAGetInfo(da, NULL, &Mx, &My, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL));
   PetscCheck(i >= 0 && i < Mx && j >= 0 && j < My, PetscObjectComm((PetscObject)da), PETSC_ERR_ARG_OUTOFRANGE, "Node (%" PetscInt_FMT ",%" PetscInt_FMT ") is outside the grid: allowed 0 <= i < %" PetscInt_FMT ", 0 <= j < %" PetscInt_FMT, i, j, Mx, My);
-  *area = hx * hy * ((i == 0 || i == Mx - 1) ? 0.5 : 1.0) * ((j == 0 || j == My - 1) ? 0.5 : 1.0);
+  *area = GritControlArea(hx, hy, i, j, Mx, My);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -139,7 +154,7 @@ static PetscErrorCode GritPressureDefaultSmoothers(GritPressure P)
     PetscBool set;
     PetscCall(PetscSNPrintf(name, sizeof(name), "-%s%s", prefix ? prefix : "", keys[k]));
     PetscCall(PetscOptionsHasName(NULL, NULL, name, &set));
-    if (!set) PetscCall(PetscOptionsSetValue(NULL, name, vals[k]));
+    if (!set) PetscCall(GritOptionsSetDefault(name, vals[k]));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -192,7 +207,7 @@ static PetscErrorCode GritPressureConfigureMG(GritPressure P, PC pc)
       PetscBool set;
       PetscCall(PetscSNPrintf(key, sizeof(key), "-%smg_coarse_%s%s", prefix ? prefix : "", size > 1 ? "redundant_" : "", ck[k]));
       PetscCall(PetscOptionsHasName(NULL, NULL, key, &set));
-      if (!set) PetscCall(PetscOptionsSetValue(NULL, key, cv[k]));
+      if (!set) PetscCall(GritOptionsSetDefault(key, cv[k]));
     }
   }
   if (!user_galerkin) PetscCall(PCMGSetGalerkin(pc, PC_MG_GALERKIN_BOTH));
@@ -205,16 +220,57 @@ static PetscErrorCode GritPressureConfigureMG(GritPressure P, PC pc)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The KSP with grit's defaults, then the user's -pressure_ options. Made anew at every
+ * preconditioner build, so that a build depends only on the coefficient it is built from (GAMG
+ * draws its eigenvalue-estimate vectors from a generator whose state advances with every
+ * set-up): a restart that rebuilds from the same coefficient has the same preconditioner. The
+ * tolerances of the previous KSP are kept. */
+static PetscErrorCode CreateKSP(GritPressure P)
+{
+  PC        pc;
+  PetscBool ismg, isgamg, keep = (PetscBool)(P->ksp != NULL);
+  PetscReal rtol = 1e-8, atol = PETSC_DEFAULT, dtol = PETSC_DEFAULT;
+  PetscInt  maxits = PETSC_DEFAULT;
+  PetscFunctionBeginUser;
+  if (keep) {
+    PetscCall(KSPGetTolerances(P->ksp, &rtol, &atol, &dtol, &maxits));
+    PetscCall(KSPDestroy(&P->ksp));
+  }
+  PetscCall(KSPCreate(P->comm, &P->ksp));
+  PetscCall(KSPSetOptionsPrefix(P->ksp, "pressure_"));
+  PetscCall(KSPSetType(P->ksp, KSPCG));
+  PetscCall(KSPGetPC(P->ksp, &pc));
+  { /* default preconditioner: geometric MG when (n-1) halves down to a coarse grid of at most
+       -pressure_mg_max_coarse nodes (grit's default grids do), else GAMG */
+    const PetscInt m = P->halvings, q = (PetscInt)1 << m;
+    PetscBool      mg_ok = (PetscBool)(m >= 1 && ((P->Mx - 1) / q + 1) * ((P->My - 1) / q + 1) <= P->mg_max_coarse);
+    PetscCall(PCSetType(pc, mg_ok ? PCMG : PCGAMG));
+  }
+  PetscCall(KSPSetTolerances(P->ksp, rtol, atol, dtol, maxits));
+  /* the same residual norm ||f - A p|| for every preconditioner, so iteration counts compare */
+  PetscCall(KSPSetNormType(P->ksp, KSP_NORM_UNPRECONDITIONED));
+  PetscCall(KSPSetInitialGuessNonzero(P->ksp, P->warm));
+  PetscCall(KSPSetOperators(P->ksp, P->A, P->A));
+  PetscCall(KSPSetDM(P->ksp, P->da));
+  PetscCall(KSPSetDMActive(P->ksp, PETSC_FALSE)); /* our matrix and rhs; the DM only gives MG its hierarchy */
+  PetscCall(KSPSetConvergenceTest(P->ksp, GritPressureConverged, P, NULL));
+  PetscCall(KSPSetFromOptions(P->ksp));
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCMG, &ismg));
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCGAMG, &isgamg));
+  if (ismg || isgamg) PetscCall(GritPressureDefaultSmoothers(P));
+  if (ismg) PetscCall(GritPressureConfigureMG(P, pc));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritPressureCreate(DM da, PetscReal hx, PetscReal hy, GritPressure *Pout)
 {
   GritPressure     P;
   MPI_Comm         comm;
-  PetscBool        isda, ismg, isgamg;
+  PetscBool        isda;
   PetscInt         dim, Mx, My, px, py, dof, sw, m;
   DMBoundaryType   bx, by;
   DMDAStencilType  st;
   const PetscInt  *lx, *ly;
-  PC               pc;
   PetscFunctionBeginUser;
   PetscCheck(da && Pout, PETSC_COMM_SELF, PETSC_ERR_ARG_NULL, "GritPressureCreate: null DM or output pointer");
   PetscCall(GritPressureRegisterEvents());
@@ -234,19 +290,8 @@ PetscErrorCode GritPressureCreate(DM da, PetscReal hx, PetscReal hy, GritPressur
   P->hx            = hx;
   P->hy            = hy;
   P->cscale        = 1.0;
-  P->scale         = PETSC_TRUE;
-  P->warm          = PETSC_TRUE;
-  P->reuse_n       = 1;
-  P->mg_max_coarse = 2500;
 
-  PetscOptionsBegin(comm, "pressure_", "Darcy pressure solver (also -pressure_ksp_*, -pressure_pc_*)", "GritPressure");
-  PetscCall(PetscOptionsInt("-reuse_pc", "Rebuild the preconditioner only every N coefficient updates, reuse it in between (updates)", "GritPressureSetCoefficient", P->reuse_n, &P->reuse_n, NULL));
-  PetscCall(PetscOptionsBool("-warm_start", "Use the incoming p as the initial guess (-)", "GritPressureSolve", P->warm, &P->warm, NULL));
-  PetscCall(PetscOptionsBool("-scale", "Store A and f divided by the mean of c = kappa/mu, so matrix entries are O(hy/hx) (-)", "GritPressureSetCoefficient", P->scale, &P->scale, NULL));
-  PetscCall(PetscOptionsInt("-mg_max_coarse", "Geometric MG with automatic levels: largest coarse grid accepted (nodes)", "GritPressureCreate", P->mg_max_coarse, &P->mg_max_coarse, NULL));
-  PetscOptionsEnd();
-  PetscCheck(P->reuse_n >= 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -pressure_reuse_pc = %" PetscInt_FMT " is out of range: allowed >= 1 (1 = rebuild at every coefficient update)", P->reuse_n);
-  PetscCheck(P->mg_max_coarse >= 4, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -pressure_mg_max_coarse = %" PetscInt_FMT " is out of range: allowed >= 4 nodes", P->mg_max_coarse);
+  PetscCall(GritOptionsRead(comm, &GritPressureOptions, P));
 
   /* Internal DMDA: same sizes and ownership as the caller's, STAR stencil (the 5-point
    * pattern exactly, whatever the caller's stencil), unaffected by -da_ options. */
@@ -255,6 +300,7 @@ PetscErrorCode GritPressureCreate(DM da, PetscReal hx, PetscReal hy, GritPressur
   PetscCall(DMSetUp(P->da));
   /* Geometric MG reads its default number of levels from the DM's refinement level */
   m = MGHalvings(Mx, My, px, py);
+  P->halvings = m;
   PetscCall(DMSetRefineLevel(P->da, m));
 
   PetscCall(DMCreateMatrix(P->da, &P->A));
@@ -267,30 +313,10 @@ PetscErrorCode GritPressureCreate(DM da, PetscReal hx, PetscReal hy, GritPressur
   PetscCall(DMCreateGlobalVector(P->da, &P->b));
   PetscCall(VecDuplicate(P->b, &P->r));
   PetscCall(VecDuplicate(P->b, &P->e));
+  PetscCall(VecDuplicate(P->b, &P->cbuild));
+  PetscCall(VecSet(P->cbuild, 0.0));
 
-  PetscCall(KSPCreate(comm, &P->ksp));
-  PetscCall(KSPSetOptionsPrefix(P->ksp, "pressure_"));
-  PetscCall(KSPSetType(P->ksp, KSPCG));
-  PetscCall(KSPGetPC(P->ksp, &pc));
-  { /* default preconditioner: geometric MG when (n-1) halves down to a coarse grid of at most
-       -pressure_mg_max_coarse nodes (grit's default grids do), else GAMG */
-    const PetscInt q = (PetscInt)1 << m;
-    PetscBool      mg_ok = (PetscBool)(m >= 1 && ((Mx - 1) / q + 1) * ((My - 1) / q + 1) <= P->mg_max_coarse);
-    PetscCall(PCSetType(pc, mg_ok ? PCMG : PCGAMG));
-  }
-  PetscCall(KSPSetTolerances(P->ksp, 1e-8, PETSC_DEFAULT, PETSC_DEFAULT, PETSC_DEFAULT));
-  /* the same residual norm ||f - A p|| for every preconditioner, so iteration counts compare */
-  PetscCall(KSPSetNormType(P->ksp, KSP_NORM_UNPRECONDITIONED));
-  PetscCall(KSPSetInitialGuessNonzero(P->ksp, P->warm));
-  PetscCall(KSPSetOperators(P->ksp, P->A, P->A));
-  PetscCall(KSPSetDM(P->ksp, P->da));
-  PetscCall(KSPSetDMActive(P->ksp, PETSC_FALSE)); /* our matrix and rhs; the DM only gives MG its hierarchy */
-  PetscCall(KSPSetConvergenceTest(P->ksp, GritPressureConverged, P, NULL));
-  PetscCall(KSPSetFromOptions(P->ksp));
-  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCMG, &ismg));
-  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCGAMG, &isgamg));
-  if (ismg || isgamg) PetscCall(GritPressureDefaultSmoothers(P));
-  if (ismg) PetscCall(GritPressureConfigureMG(P, pc));
+  PetscCall(CreateKSP(P));
   *Pout = P;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -313,6 +339,7 @@ PetscErrorCode GritPressureSetCoefficient(GritPressure P, Vec c)
   /* the scale changes only with a rebuild, so a reused preconditioner (and its smoothers'
    * eigenvalue bounds) keeps matching the stored operator up to the physical change */
   if (P->needsetup || !P->have_coef) P->cscale = P->scale ? csum / (PetscReal)(Mx * My) : 1.0;
+  if (P->needsetup) PetscCall(VecCopy(c, P->cbuild));
   ih = 1.0 / P->cscale;
 
   PetscCall(PetscLogEventBegin(GP_Assemble, 0, 0, 0, 0));
@@ -322,9 +349,9 @@ PetscErrorCode GritPressureSetCoefficient(GritPressure P, Vec c)
   PetscCall(DMDAVecGetArray(P->da, cl, &ca));
   PetscCall(DMDAGetCorners(P->da, &xs, &ys, NULL, &xm, &ym, NULL));
   for (PetscInt j = ys; j < ys + ym; j++) {
-    const PetscReal wy = (j == 0 || j == My - 1) ? 0.5 : 1.0;
+    const PetscReal wy = GritEdgeFactor(j, My);
     for (PetscInt i = xs; i < xs + xm; i++) {
-      const PetscReal wx = (i == 0 || i == Mx - 1) ? 0.5 : 1.0;
+      const PetscReal wx = GritEdgeFactor(i, Mx);
       const PetscReal tx = wy * P->hy / P->hx, ty = wx * P->hx / P->hy; /* face length / distance */
       const PetscReal c0 = PetscRealPart(ca[j][i]) * ih;
       MatStencil      row = {0}, col[5] = {{0}};
@@ -380,6 +407,7 @@ PetscErrorCode GritPressureSetUp(GritPressure P)
   PetscCheck(P->have_coef, P->comm, PETSC_ERR_ORDER, "Call GritPressureSetCoefficient() before GritPressureSetUp()/GritPressureSolve()");
   if (!P->needsetup) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PetscLogEventBegin(GP_SetUp, 0, 0, 0, 0));
+  if (P->built) PetscCall(CreateKSP(P));
   PetscCall(KSPGetPC(P->ksp, &pc));
   PetscCall(KSPSetReusePreconditioner(P->ksp, PETSC_FALSE));
   /* A changed in place: KSPSetUp() skips PCSetUp() unless the operators are set again */
@@ -533,34 +561,33 @@ PetscErrorCode GritPressureDestroy(GritPressure *P)
   PetscCall(VecDestroy(&(*P)->r));
   PetscCall(VecDestroy(&(*P)->e));
   PetscCall(VecDestroy(&(*P)->plast));
+  PetscCall(VecDestroy(&(*P)->cbuild));
   PetscCall(DMDestroy(&(*P)->da));
   PetscCall(PetscFree(*P));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Forget the solver history: afterwards the next solve behaves exactly as the first
- * solve after GritPressureCreate (a restarted run). A re-setup of the same PC is not
- * enough: GAMG draws its eigenvalue-estimate vectors from a PetscRandom whose state
- * advances with every set-up, so a fresh object is built (same options) and swapped
- * in; the statistics are kept. */
-PetscErrorCode GritPressureResetHistory(GritPressure P)
+/* The history a restart needs: the coefficient of the last preconditioner build and the updates
+ * since. GritPressureSetHistory rebuilds that preconditioner; the next GritPressureSetCoefficient
+ * then decides about a rebuild exactly as the run that saved the history would have. */
+PetscErrorCode GritPressureGetHistory(GritPressure P, Vec *cbuild, PetscInt *since_build, PetscBool *built)
 {
-  GritPressure           Q;
-  struct _n_GritPressure old = *P;
   PetscFunctionBeginUser;
-  PetscCall(GritPressureCreate(P->da, P->hx, P->hy, &Q));
-  *P         = *Q;
-  /* callbacks registered with the temporary's address must point at P now */
-  PetscCall(KSPSetConvergenceTest(P->ksp, GritPressureConverged, P, NULL));
-  P->ncoef   = old.ncoef;
-  P->nsetups = old.nsetups;
-  P->nsolves = old.nsolves;
-  PetscCall(PetscFree(Q));
-  PetscCall(KSPDestroy(&old.ksp));
-  PetscCall(MatNullSpaceDestroy(&old.nsp));
-  PetscCall(MatDestroy(&old.A));
-  PetscCall(VecDestroy(&old.b));
-  PetscCall(VecDestroy(&old.r));
-  PetscCall(DMDestroy(&old.da));
+  *cbuild      = P->cbuild;
+  *since_build = P->since_build;
+  *built       = P->built;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureSetHistory(GritPressure P, Vec cbuild, PetscInt since_build, PetscBool built)
+{
+  PetscFunctionBeginUser;
+  if (!built) PetscFunctionReturn(PETSC_SUCCESS);
+  P->built = PETSC_FALSE;
+  PetscCall(GritPressureSetCoefficient(P, cbuild));
+  PetscCall(GritPressureSetUp(P));
+  P->since_build = since_build;
+  P->ncoef--; /* the rebuild is not a coefficient update of the run */
+  P->nsetups--;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -10,29 +10,37 @@
  * ranks give bit-identical trajectories. Forces on ghosts are discarded
  * ("newton off" across ranks), so nothing is sent back.
  */
-#include "grit.h"
+#include "dem_impl.h"
 
-PetscErrorCode GritContactSetUp(GritContact *ct, const GritParams *par, const GritDomain *dom)
+PetscErrorCode GritContactCreate(GritContact *ct)
 {
   PetscFunctionBeginUser;
-  ct->ncx = PetscMax(1, (PetscInt)PetscFloorReal(par->W / ct->rc));
-  ct->ncy = PetscMax(1, (PetscInt)PetscFloorReal(par->H / ct->rc));
+  PetscCall(PetscNew(ct));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritContactSetUp(GritContact ct, const GritParams *par, const GritDomain *dom, PetscReal rc)
+{
+  PetscFunctionBeginUser;
+  ct->ncx = PetscMax(1, (PetscInt)PetscFloorReal(par->W / rc));
+  ct->ncy = PetscMax(1, (PetscInt)PetscFloorReal(par->H / rc));
   ct->cw  = par->W / ct->ncx;
   ct->ch  = par->H / ct->ncy;
   {
-    const PetscReal x0 = PetscMax(0, dom->xlo - ct->rc), x1 = PetscMin(par->W, dom->xhi + ct->rc);
-    const PetscReal y0 = PetscMax(0, dom->ylo - ct->rc), y1 = PetscMin(par->H, dom->yhi + ct->rc);
+    const PetscReal x0 = PetscMax(0, dom->xlo - rc), x1 = PetscMin(par->W, dom->xhi + rc);
+    const PetscReal y0 = PetscMax(0, dom->ylo - rc), y1 = PetscMin(par->H, dom->yhi + rc);
     ct->cx0 = PetscMin(ct->ncx - 1, (PetscInt)(x0 / ct->cw));
     ct->cy0 = PetscMin(ct->ncy - 1, (PetscInt)(y0 / ct->ch));
     ct->lcx = PetscMin(ct->ncx - 1, (PetscInt)(x1 / ct->cw)) - ct->cx0 + 1;
     ct->lcy = PetscMin(ct->ncy - 1, (PetscInt)(y1 / ct->ch)) - ct->cy0 + 1;
   }
+  PetscCall(PetscFree(ct->cellstart));
   PetscCall(PetscMalloc1(ct->lcx * ct->lcy + 1, &ct->cellstart));
   ct->cellcap = ct->lcx * ct->lcy + 1;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode EnsureSort(GritContact *ct, PetscInt n)
+static PetscErrorCode EnsureSort(GritContact ct, PetscInt n)
 {
   PetscFunctionBeginUser;
   if (n + 1 > ct->sortcap) {
@@ -46,7 +54,7 @@ static PetscErrorCode EnsureSort(GritContact *ct, PetscInt n)
 }
 
 /* Local cell of a point, clamped to the local window. */
-static inline PetscInt LocalCell(const GritContact *ct, PetscReal x, PetscReal y)
+static inline PetscInt LocalCell(const struct _n_GritContact *ct, PetscReal x, PetscReal y)
 {
   PetscInt cx = (PetscInt)PetscFloorReal(x / ct->cw) - ct->cx0, cy = (PetscInt)PetscFloorReal(y / ct->ch) - ct->cy0;
   cx = cx < 0 ? 0 : (cx >= ct->lcx ? ct->lcx - 1 : cx);
@@ -55,7 +63,7 @@ static inline PetscInt LocalCell(const GritContact *ct, PetscReal x, PetscReal y
 }
 
 /* Counting sort of grains [0,n) by (cell, id): fills ct->cellstart and out[] (grain indices in key order). */
-static void KeySort(GritContact *ct, const GritGrains *g, PetscInt n, PetscInt *out)
+static void KeySort(GritContact ct, const GritGrains *g, PetscInt n, PetscInt *out)
 {
   const PetscInt  nc = ct->lcx * ct->lcy;
   const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y];
@@ -83,10 +91,9 @@ static void KeySort(GritContact *ct, const GritGrains *g, PetscInt n, PetscInt *
 }
 
 /* Spatial sort of the owned grains (cache locality and a rank-independent order). */
-PetscErrorCode GritContactSortOwned(GritContact *ct, const GritDomain *dom, GritGrains *g)
+PetscErrorCode GritContactSortOwned(GritContact ct, GritGrains *g)
 {
   PetscFunctionBeginUser;
-  (void)dom;
   PetscCall(EnsureSort(ct, g->cap));
   KeySort(ct, g, g->nown, ct->perm);
   PetscCall(GritGrainsPermuteOwned(g, ct->perm));
@@ -94,16 +101,15 @@ PetscErrorCode GritContactSortOwned(GritContact *ct, const GritDomain *dom, Grit
 }
 
 /* Half neighbour list over owned + ghost grains within r_i + r_j + skin. */
-PetscErrorCode GritContactBuildList(GritContact *ct, const GritParams *par, const GritDomain *dom, GritGrains *g)
+PetscErrorCode GritContactBuildList(GritContact ct, const GritParams *par, GritGrains *g, PetscReal skin)
 {
   const PetscInt   n = g->nown + g->nghost, nown = g->nown;
-  const PetscReal *x, *y, *r, *m, skin = ct->skin, cd = par->cdamp;
+  const PetscReal *x, *y, *r, *m, cd = par->cdamp;
   const PetscInt   lcx = ct->lcx, lcy = ct->lcy;
   const PetscInt  *cs, *order;
   size_t           nn = 0;
   PetscFunctionBeginUser;
-  (void)dom;
-  PetscCall(PetscLogEventBegin(GritLog.list, 0, 0, 0, 0));
+  PetscCall(PetscLogEventBegin(GritDemLog.list, 0, 0, 0, 0));
   PetscCall(EnsureSort(ct, g->cap));
   KeySort(ct, g, n, ct->order);
   for (PetscInt p = 0; p < n; p++) ct->pos[ct->order[p]] = p;
@@ -157,34 +163,34 @@ PetscErrorCode GritContactBuildList(GritContact *ct, const GritParams *par, cons
   ct->nstart[n] = (PetscInt)nn;
   ct->nnbr      = nn;
   ct->nbuilds++;
-  PetscCall(PetscLogEventEnd(GritLog.list, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritDemLog.list, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 /* Contact, wall and gravity forces. PN (a compile-time constant at each call)
  * also sums the repulsive normal force on each grain, for the plate friction;
  * the two instances keep the pair loop free of option branches. */
-static inline __attribute__((always_inline)) void ForceKernel(GritContact *ct, const GritParams *par, GritGrains *g, const int PN)
+static inline __attribute__((always_inline)) void ForceKernel(GritContact ct, const GritParams *par, PetscReal fy0, PetscReal fv, GritGrains *g, const int PN)
 {
   const PetscInt   nown = g->nown, n = g->nown + g->nghost;
   const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *vpx = g->re[GR_VPX], *vpy = g->re[GR_VPY], *r = g->re[GR_R], *m = g->re[GR_M];
   PetscReal       *fx = g->fx, *fy = g->fy, *pn = g->fcap;
   const PetscInt  *order = ct->order, *ns = ct->nstart, *nbr = ct->nbr;
   const PetscReal *gam = ct->gam;
-  const PetscReal  k = par->k, cd = par->cdamp, W = par->W, H = par->H, fy0 = par->floor_y, fv = par->floor_v;
+  const PetscReal  k = par->k, cd = par->cdamp, W = par->W, H = par->H;
   const PetscReal  gfac = par->g * (1 - par->rho_f / par->rho_m);
   PetscReal        maxov = ct->maxov;
-  /* gravity with buoyancy, and the four rigid walls (same spring-dashpot, m_eff = m) */
+  /* gravity with buoyancy, and the four rigid walls (same spring-dashpot, m_eff = m; the
+     floor moves at floor_v) */
   for (PetscInt i = 0; i < nown; i++) {
-    const PetscReal ri = r[i], xi = x[i], yi = y[i];
-    const PetscReal ol = ri - xi, orr = xi + ri - W, ob = ri - (yi - fy0), ot = yi + ri - H;
-    PetscReal       fxi = 0, fyi = -m[i] * gfac, pni = 0;
-    if (ol > 0 || orr > 0 || ob > 0 || ot > 0) {
+    PetscReal o[4], fxi = 0, fyi = -m[i] * gfac, pni = 0;
+    GritWallOverlaps(x[i], y[i], r[i], W, H, fy0, o);
+    if (o[0] > 0 || o[1] > 0 || o[2] > 0 || o[3] > 0) {
       const PetscReal gw = cd * PetscSqrtReal(m[i]);
-      if (ol > 0) { fxi += k * ol - gw * vpx[i]; maxov = PetscMax(maxov, ol); pni += k * ol; }
-      if (orr > 0) { fxi -= k * orr + gw * vpx[i]; maxov = PetscMax(maxov, orr); pni += k * orr; }
-      if (ob > 0) { fyi += k * ob - gw * (vpy[i] - fv); maxov = PetscMax(maxov, ob); pni += k * ob; }
-      if (ot > 0) { fyi -= k * ot + gw * vpy[i]; maxov = PetscMax(maxov, ot); pni += k * ot; }
+      if (o[0] > 0) { fxi += k * o[0] - gw * vpx[i]; maxov = PetscMax(maxov, o[0]); pni += k * o[0]; }
+      if (o[1] > 0) { fxi -= k * o[1] + gw * vpx[i]; maxov = PetscMax(maxov, o[1]); pni += k * o[1]; }
+      if (o[2] > 0) { fyi += k * o[2] - gw * (vpy[i] - fv); maxov = PetscMax(maxov, o[2]); pni += k * o[2]; }
+      if (o[3] > 0) { fyi -= k * o[3] + gw * vpy[i]; maxov = PetscMax(maxov, o[3]); pni += k * o[3]; }
     }
     fx[i] = fxi;
     fy[i] = fyi;
@@ -226,34 +232,31 @@ static inline __attribute__((always_inline)) void ForceKernel(GritContact *ct, c
   ct->maxov = maxov;
 }
 
-/* Forces on the owned grains (ghost slots get garbage). Dashpots use the
- * predicted end-of-step velocity VP (see docs/model.md). With plate friction,
- * fcap[i] = 2 gamma lambda S_i P_par,i, P_par,i = sum of repulsive normal
- * forces / (2 pi a_i h) (thesis eq. 4.9). */
-PetscErrorCode GritContactForces(GritContact *ct, const GritParams *par, const GritPlate *pl, GritGrains *g)
+/* Forces on the owned grains (ghost slots get garbage). Dashpots use the predicted end-of-step
+ * velocity VP (see docs/model.md). With PN, fcap[i] = the sum of the repulsive normal forces on
+ * grain i (the caller turns it into the plate-friction cap). */
+PetscErrorCode GritContactForces(GritContact ct, const GritParams *par, PetscReal floor_y, PetscReal floor_v, PetscBool PN, GritGrains *g)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(GritLog.force, 0, 0, 0, 0));
-  if (pl && pl->on) {
-    const PetscReal c = pl->gamma * pl->lambda / par->h; /* 2 gamma lambda pi a^2 / (2 pi a h) = gamma lambda a / h */
-    ForceKernel(ct, par, g, 1);
-    for (PetscInt i = 0; i < g->nown; i++) g->fcap[i] *= c * g->re[GR_R][i];
-  } else ForceKernel(ct, par, g, 0);
+  PetscCall(PetscLogEventBegin(GritDemLog.force, 0, 0, 0, 0));
+  if (PN) ForceKernel(ct, par, floor_y, floor_v, g, 1);
+  else ForceKernel(ct, par, floor_y, floor_v, g, 0);
   PetscCall(PetscLogFlops(30.0 * (PetscLogDouble)ct->nnbr + 20.0 * g->nown));
-  PetscCall(PetscLogEventEnd(GritLog.force, 0, 0, 0, 0));
+  PetscCall(PetscLogEventEnd(GritDemLog.force, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Elastic energy k ov^2/2 of the contacts and walls of the owned grains; a pair
- * with a ghost counts one half here (its other half is on the ghost's owner). */
-PetscErrorCode GritContactElasticEnergy(const GritContact *ct, const GritParams *par, const GritGrains *g, PetscReal *pe)
+/* Elastic energy k ov^2/2 of the contacts and walls of the owned grains; a pair with a ghost
+ * counts one half here (its other half is on the ghost's owner). */
+PetscErrorCode GritContactElasticEnergy(GritContact ct, const GritParams *par, PetscReal floor_y, const GritGrains *g, PetscReal *pe)
 {
   const PetscInt   n = g->nown + g->nghost;
   const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R];
   PetscReal        s = 0;
   PetscFunctionBeginUser;
   for (PetscInt i = 0; i < g->nown; i++) {
-    const PetscReal o[4] = {r[i] - x[i], x[i] + r[i] - par->W, r[i] - y[i], y[i] + r[i] - par->H};
+    PetscReal o[4];
+    GritWallOverlaps(x[i], y[i], r[i], par->W, par->H, floor_y, o);
     for (PetscInt w = 0; w < 4; w++)
       if (o[w] > 0) s += 0.5 * par->k * o[w] * o[w];
   }
@@ -272,10 +275,34 @@ PetscErrorCode GritContactElasticEnergy(const GritContact *ct, const GritParams 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The largest overlap now on this rank: grain pair (local indices i, j) or grain and wall (j = -1 - wall). */
+PetscErrorCode GritContactLargestOverlap(GritContact ct, const GritParams *par, PetscReal floor_y, const GritGrains *g, PetscReal *ov, PetscInt *bi, PetscInt *bj)
+{
+  const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R];
+  PetscFunctionBeginUser;
+  *ov = -1;
+  *bi = *bj = -1;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    PetscReal o[4];
+    GritWallOverlaps(x[i], y[i], r[i], par->W, par->H, floor_y, o);
+    for (PetscInt w = 0; w < 4; w++)
+      if (o[w] > *ov) { *ov = o[w]; *bi = i; *bj = -1 - w; }
+  }
+  for (PetscInt p = 0; p < g->nown + g->nghost && ct->nstart; p++) {
+    const PetscInt i = ct->order[p];
+    for (PetscInt q = ct->nstart[p]; q < ct->nstart[p + 1]; q++) {
+      const PetscInt  j = ct->nbr[q];
+      const PetscReal o = r[i] + r[j] - PetscSqrtReal(PetscSqr(x[i] - x[j]) + PetscSqr(y[i] - y[j]));
+      if (o > *ov) { *ov = o; *bi = i; *bj = j; }
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Brute-force check of the list (tests): every pair involving an owned grain with
  * distance < r_i + r_j + margin must be in the list exactly once (margin = skin
  * right after a build, 0 later: pairs in contact). */
-PetscErrorCode GritContactListBrute(const GritContact *ct, const GritGrains *g, PetscReal margin, PetscInt *npairs, PetscInt *nmissing)
+PetscErrorCode GritContactListBrute(GritContact ct, const GritGrains *g, PetscReal margin, PetscInt *npairs, PetscInt *nmissing)
 {
   const PetscInt   n = g->nown + g->nghost;
   const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R];
@@ -303,9 +330,11 @@ PetscErrorCode GritContactListBrute(const GritContact *ct, const GritGrains *g, 
 PetscErrorCode GritContactDestroy(GritContact *ct)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscFree(ct->cellstart));
-  PetscCall(PetscFree4(ct->cellof, ct->perm, ct->order, ct->pos));
-  PetscCall(PetscFree(ct->nstart));
-  PetscCall(PetscFree2(ct->nbr, ct->gam));
+  if (!*ct) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscFree((*ct)->cellstart));
+  PetscCall(PetscFree4((*ct)->cellof, (*ct)->perm, (*ct)->order, (*ct)->pos));
+  PetscCall(PetscFree((*ct)->nstart));
+  PetscCall(PetscFree2((*ct)->nbr, (*ct)->gam));
+  PetscCall(PetscFree(*ct));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

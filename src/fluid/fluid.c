@@ -1,0 +1,490 @@
+/* The Darcy coupling module (-fluid_): options, set-up, the coupled step (deposit and solve
+ * when due, then the fluid forces), the fields of a snapshot, the guards' checks of the fields,
+ * and the module's checkpoint state. The pressure is above its hydrostatic part; compressible
+ * (finite -fluid_bulk_modulus) with PETSc TS (compress.c), else the Poisson problem (pressure.c). */
+#include "fluid_impl.h"
+#include <petscviewerhdf5.h>
+#include <stddef.h>
+
+static const char *const FluidModels[] = {"none", "darcy", NULL};
+
+#define F(m) offsetof(struct _n_GritFluid, m)
+static const GritOption FluidOpts[] = {
+  {"-model", GRIT_OPT_ENUM, F(model), 0, 0, NULL, 0, 0, 0, "-", "Fluid model: none (dry, buoyancy only) or darcy (Darcy pressure)", FluidModels, NULL},
+  {"-density", GRIT_OPT_REAL, F(rho_f), 0, 0, NULL, 0, 0, GRIT_OPT_NOCHECK, "kg/m^3", "Fluid density rho_f; enters buoyancy (rho_m - rho_f) and the added mass", NULL, "[0, grain density) kg/m^3"},
+  {"-viscosity", GRIT_OPT_REAL, F(mu), 0, 1.82e-5, NULL, 0, INFINITY, GRIT_OPT_LO_OPEN, "Pa s", "Dynamic viscosity mu", NULL, NULL},
+  {"-carman_kozeny", GRIT_OPT_REAL, F(K_cc), 0, 5, NULL, 0, INFINITY, GRIT_OPT_LO_OPEN, "-", "Carman-Kozeny constant K", NULL, NULL},
+  {"-solid_fraction_min", GRIT_OPT_REAL, F(rs_min), 0, 0.15, NULL, 0, 1, GRIT_OPT_NOCHECK, "-", "Lower cut-off of the 3-D solid fraction in kappa and in the drag per grain", NULL, "0 < min < max < 1"},
+  {"-solid_fraction_max", GRIT_OPT_REAL, F(rs_max), 0, 0.9, NULL, 0, 1, GRIT_OPT_NOCHECK, "-", "Upper cut-off of the 3-D solid fraction in kappa", NULL, "0 < min < max < 1"},
+  {"-factor_3d", GRIT_OPT_REAL, F(f3d), 0, 2.0 / 3.0, NULL, 0, 1, GRIT_OPT_LO_OPEN, "-", "2-D to 3-D solid fraction factor", NULL, NULL},
+  {"-permeability_radius", GRIT_OPT_REAL, F(a_perm), 0, 0, "0 (d/2)", 0, INFINITY, 0, "m", "Grain radius a in Carman-Kozeny; 0: half the mean diameter", NULL, NULL},
+  {"-pressure_force", GRIT_OPT_BOOL, F(pressure_force), 0, 1, NULL, 0, 0, 0, "-", "Pressure force -V grad p / rho_s on grains", NULL, NULL},
+  {"-added_mass", GRIT_OPT_BOOL, F(added_mass), 0, 0, NULL, 0, 0, 0, "-", "Fluid-coated grain mass m + rho_f phi V / rho_s", NULL, "true or false (true needs -fluid_density > 0)"},
+  {"-plate_drag", GRIT_OPT_BOOL, F(plate_drag), 0, 0, NULL, 0, 0, 0, "-", "Fluid-plate friction 12 mu v_f / h per unit plate area", NULL, NULL},
+  {"-solve_every", GRIT_OPT_INT, F(solve_every), 0, 1, NULL, 1, INFINITY, 0, "steps", "Largest number of grain steps between pressure solves", NULL, NULL},
+  {"-bulk_modulus", GRIT_OPT_REAL, F(K_T), 0, INFINITY, NULL, 0, INFINITY, GRIT_OPT_LO_OPEN | GRIT_OPT_INF, "Pa", "Fluid bulk modulus K_T = 1/beta_T: a number (ideal gas: the ambient pressure, 101325 for air) or inf (incompressible: Poisson solver, no TS)", NULL, NULL},
+  {"-solve_tau_fraction", GRIT_OPT_REAL, F(tau_frac), 0, 1, NULL, 0, 2, GRIT_OPT_LO_OPEN, "-", "Solve at least every this fraction of the smallest drag relaxation time rho_m kappa rho_s / mu", NULL, NULL},
+};
+#undef F
+const GritOptionTable GritFluidOptions = {"fluid_", "Interstitial fluid (Darcy)", FluidOpts, GRIT_NOPTS(FluidOpts), NULL};
+
+const GritField GritFluidFields[] = {
+  {"solid_fraction", GF_RS, 1, "-"},       {"solid_fraction_2d", GF_PHI2, 1, "-"}, {"pressure", GF_P, 1, "Pa"},        {"permeability_over_mu", GF_KMU, 1, "m^2/(Pa s)"},
+  {"grain_velocity_x", GF_UX, 1, "m/s"}, {"grain_velocity_y", GF_UY, 1, "m/s"}, {"grain_velocity", GF_UX, 2, "m/s"},
+};
+const PetscInt GritFluidNFields = (PetscInt)(sizeof(GritFluidFields) / sizeof(GritFluidFields[0]));
+
+PetscErrorCode GritFluidCreate(MPI_Comm comm, GritFluid *fl)
+{
+  PetscFunctionBeginUser;
+  PetscCall(GritFluidRegisterEvents());
+  PetscCall(PetscNew(fl));
+  (*fl)->comm = comm;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidSetFromOptions(GritFluid fl)
+{
+  MPI_Comm comm = fl->comm;
+  PetscFunctionBeginUser;
+  PetscCall(GritOptionsRead(comm, &GritFluidOptions, fl));
+  fl->on = (PetscBool)(fl->model == 1);
+  PetscCheck(fl->rs_min > 0 && fl->rs_min < fl->rs_max && fl->rs_max < 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "Options -fluid_solid_fraction_min/max = %g/%g are out of range: allowed 0 < min < max < 1", (double)fl->rs_min, (double)fl->rs_max);
+  PetscCheck(fl->rho_f >= 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_density = %g is out of range: allowed [0, grain density) kg/m^3", (double)fl->rho_f);
+  PetscCheck(!fl->added_mass || fl->rho_f > 0, comm, PETSC_ERR_ARG_INCOMP, "-fluid_added_mass needs -fluid_density > 0");
+  if (fl->K_T >= 1e300) fl->K_T = PETSC_INFINITY;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscBool GritFluidOn(GritFluid fl) { return fl->on; }
+PetscReal GritFluidDensity(GritFluid fl) { return fl->rho_f; }
+
+PetscErrorCode GritFluidSetUp(GritFluid fl, GritDem *dem)
+{
+  const GritDomain *dom = &dem->dom;
+  const PetscInt   *lx, *ly;
+  PetscFunctionBeginUser;
+  fl->dom   = dom;
+  fl->h     = dem->par.h;
+  fl->rho_m = dem->par.rho_m;
+  if (fl->a_perm == 0) fl->a_perm = 0.5 * dem->par.d;
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(DMDAGetOwnershipRanges(dom->da, &lx, &ly, NULL));
+  PetscCall(DMDACreate2d(dom->comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_BOX, dom->Mx, dom->My, dom->px, dom->py, GF_NF, 1, lx, ly, &fl->daf));
+  PetscCall(DMSetUp(fl->daf));
+  PetscCall(DMCreateGlobalVector(fl->daf, &fl->G));
+  PetscCall(DMCreateLocalVector(fl->daf, &fl->Gloc));
+  PetscCall(DMCreateGlobalVector(dom->da, &fl->kmu));
+  PetscCall(VecDuplicate(fl->kmu, &fl->rhs));
+  PetscCall(VecDuplicate(fl->kmu, &fl->p));
+  PetscCall(VecSet(fl->p, 0));
+  PetscCall(PetscObjectSetName((PetscObject)fl->p, "pressure"));
+  if (fl->K_T < PETSC_INFINITY) PetscCall(GritCompressCreate(fl->daf, dom->hx, dom->hy, fl->K_T, fl->rs_max, &fl->compress));
+  else PetscCall(GritPressureCreate(dom->da, dom->hx, dom->hy, &fl->poisson));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* the pressure at time t from the deposited fields G; then the ghosted fields for the forces */
+static PetscErrorCode Solve(GritFluid fl, PetscReal t)
+{
+  PetscFunctionBeginUser;
+  PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  if (fl->compress) { /* compressible: advance the TS from the last solve to t */
+    PetscCall(PetscLogEventBegin(GritFluidLog.pressure, 0, 0, 0, 0));
+    if (!fl->nsolves) {
+      PetscCall(GritCompressInitialize(fl->compress, fl->Gloc, t, fl->p));
+      PetscCall(GritCompressFluidMass(fl->compress, &fl->mass0));
+    } else PetscCall(GritCompressStep(fl->compress, fl->Gloc, t, fl->p));
+    PetscCall(PetscLogEventEnd(GritFluidLog.pressure, 0, 0, 0, 0));
+    PetscCall(GritCompressGetStats(fl->compress, NULL, NULL, &fl->kspits));
+  } else {
+    PetscInt its;
+    PetscCall(VecStrideGather(fl->G, GF_KMU, fl->kmu, INSERT_VALUES));
+    PetscCall(GritFluidPoissonRHS(fl));
+    PetscCall(PetscLogEventBegin(GritFluidLog.pressure, 0, 0, 0, 0));
+    PetscCall(GritPressureSetCoefficient(fl->poisson, fl->kmu));
+    PetscCall(GritPressureSolve(fl->poisson, fl->rhs, fl->p));
+    PetscCall(PetscLogEventEnd(GritFluidLog.pressure, 0, 0, 0, 0));
+    PetscCall(GritPressureGetStats(fl->poisson, &its, NULL, NULL));
+    fl->kspits += its;
+  }
+  fl->nsolves++;
+  PetscCall(VecStrideScatter(fl->p, GF_P, fl->G, INSERT_VALUES));
+  PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidStep(GritFluid fl, GritDem *dem)
+{
+  PetscFunctionBeginUser;
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  if (GritFluidSolveDue(fl, dem)) {
+    PetscCall(GritFluidDeposit(fl, dem));
+    PetscCall(Solve(fl, dem->t_forces));
+    PetscCall(GritFluidScheduleNext(fl, dem));
+  }
+  PetscCall(GritFluidForces(fl, dem));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidGetStats(GritFluid fl, GritFluidStats *s)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscMemzero(s, sizeof(*s)));
+  s->interval     = fl->interval;
+  s->tau_min      = fl->tau_min;
+  s->nsolves      = fl->nsolves;
+  s->kspits       = fl->kspits;
+  s->compressible = (PetscBool)(fl->compress != NULL);
+  if (fl->compress && fl->nsolves) {
+    PetscReal M;
+    PetscCall(GritCompressFluidMass(fl->compress, &M));
+    s->mass_drift = (M - fl->mass0) / fl->mass0;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* the state Vecs (the guards check them, the checkpoint saves them): name and Vec */
+static PetscInt StateVecs(GritFluid fl, Vec v[4], const char *name[4])
+{
+  PetscInt n = 0;
+  if (!fl->on) return 0;
+  v[n] = fl->p, name[n++] = "pressure";
+  v[n] = fl->G, name[n++] = "node_fields";
+  if (fl->compress) {
+    Vec w, ref;
+    GritCompressGetState(fl->compress, &w, &ref, NULL, NULL);
+    v[n] = w, name[n++] = "compress_state";
+    v[n] = ref, name[n++] = "compress_porosity_reference";
+  }
+  return n;
+}
+
+PetscErrorCode GritFluidCheckFinite(GritFluid fl, PetscBool *finite)
+{
+  Vec         v[4];
+  const char *name[4];
+  PetscInt    n = StateVecs(fl, v, name);
+  PetscFunctionBeginUser;
+  *finite = PETSC_TRUE;
+  if (!fl->on || fl->nsolves == fl->nchecked) PetscFunctionReturn(PETSC_SUCCESS);
+  for (PetscInt k = 0; k < n; k++) {
+    PetscReal nrm;
+    PetscCall(VecNorm(v[k], NORM_1, &nrm)); /* NaN and Inf propagate through a sum */
+    if (PetscIsInfOrNanReal(nrm)) *finite = PETSC_FALSE;
+  }
+  fl->nchecked = fl->nsolves;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* first non-finite entry of the fluid state: Vec name, node (i, j), component (collective) */
+PetscErrorCode GritFluidDescribeNonFinite(GritFluid fl, char *s, size_t len)
+{
+  Vec         v[4];
+  const char *name[4];
+  PetscInt    n = StateVecs(fl, v, name);
+  PetscFunctionBeginUser;
+  PetscCall(PetscSNPrintf(s, len, "no non-finite entry found"));
+  for (PetscInt k = 0; k < n; k++) {
+    DM                 da;
+    PetscInt           xs, ys, xm, ym, dof, Mx, bad = PETSC_MAX_INT, nl;
+    const PetscScalar *a;
+    PetscReal          val = 0;
+    PetscCall(VecGetDM(v[k], &da));
+    if (!da) continue;
+    PetscCall(DMDAGetInfo(da, NULL, &Mx, NULL, NULL, NULL, NULL, NULL, &dof, NULL, NULL, NULL, NULL, NULL));
+    PetscCall(DMDAGetCorners(da, &xs, &ys, NULL, &xm, &ym, NULL));
+    PetscCall(VecGetLocalSize(v[k], &nl));
+    PetscCall(VecGetArrayRead(v[k], &a));
+    for (PetscInt l = 0; l < nl; l++)
+      if (PetscIsInfOrNanScalar(a[l])) {
+        const PetscInt c = l % dof, node = l / dof, i = xs + node % xm, j = ys + node / xm;
+        const PetscInt nat = (j * Mx + i) * dof + c;
+        if (nat < bad) { bad = nat; val = PetscRealPart(a[l]); }
+      }
+    PetscCall(VecRestoreArrayRead(v[k], &a));
+    {
+      PetscInt b = bad;
+      PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &b, 1, MPIU_INT, MPI_MIN, fl->comm));
+      if (b == PETSC_MAX_INT) continue;
+      if (b != bad) val = 0;
+      PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &val, 1, MPIU_REAL, MPIU_SUM, fl->comm));
+      PetscCall(PetscSNPrintf(s, len, "field '%s' at node (i, j) = (%" PetscInt_FMT ", %" PetscInt_FMT "), i.e. (x, y) = (%g, %g) m, component %" PetscInt_FMT " of %" PetscInt_FMT ": %g", name[k], (b / dof) % Mx, (b / dof) / Mx, (double)(((b / dof) % Mx) * fl->dom->hx),
+                              (double)(((b / dof) / Mx) * fl->dom->hy), b % dof, dof, (double)val));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidTestInjectNaN(GritFluid fl)
+{
+  PetscInt lo, hi, n;
+  PetscFunctionBeginUser;
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(VecGetOwnershipRange(fl->p, &lo, &hi));
+  PetscCall(VecGetSize(fl->p, &n));
+  if (n / 2 >= lo && n / 2 < hi) PetscCall(VecSetValue(fl->p, n / 2, (PetscReal)NAN, INSERT_VALUES));
+  PetscCall(VecAssemblyBegin(fl->p));
+  PetscCall(VecAssemblyEnd(fl->p));
+  fl->nchecked = -1;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidGridSize(GritFluid fl, PetscInt *Mx, PetscInt *My, PetscReal *hx, PetscReal *hy)
+{
+  PetscFunctionBeginUser;
+  *Mx = fl->dom->Mx;
+  *My = fl->dom->My;
+  *hx = fl->dom->hx;
+  *hy = fl->dom->hy;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* /fields/<name> for every entry of GritFluidFields, the grid's spacing and origin, and the
+ * list of names (field_names) that readers take instead of a copy of the table */
+PetscErrorCode GritFluidWriteFields(GritFluid fl, PetscViewer v)
+{
+  const GritDomain *dom = fl->dom;
+  Vec               s, u;
+  DM                da2;
+  const double      sp[2] = {(double)dom->hx, (double)dom->hy}, org[2] = {0, 0};
+  char              names[512] = "";
+  PetscFunctionBeginUser;
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscViewerHDF5PushGroup(v, "/fields"));
+  PetscCall(DMGetGlobalVector(dom->da, &s));
+  PetscCall(DMDACreateCompatibleDMDA(dom->da, 2, &da2));
+  PetscCall(DMGetGlobalVector(da2, &u));
+  for (PetscInt k = 0; k < GritFluidNFields; k++) {
+    const GritField *f = &GritFluidFields[k];
+    if (f->ncomp == 1) {
+      PetscCall(VecStrideGather(fl->G, f->comp, s, INSERT_VALUES));
+      PetscCall(PetscObjectSetName((PetscObject)s, f->name));
+      PetscCall(VecView(s, v));
+    } else {
+      for (PetscInt c = 0; c < 2; c++) {
+        PetscCall(VecStrideGather(fl->G, f->comp + c, s, INSERT_VALUES));
+        PetscCall(VecStrideScatter(s, c, u, INSERT_VALUES));
+      }
+      PetscCall(PetscObjectSetName((PetscObject)u, f->name));
+      PetscCall(VecView(u, v));
+    }
+    PetscCall(PetscStrlcat(names, k ? "," : "", sizeof names));
+    PetscCall(PetscStrlcat(names, f->name, sizeof names));
+  }
+  PetscCall(DMRestoreGlobalVector(da2, &u));
+  PetscCall(DMDestroy(&da2));
+  PetscCall(DMRestoreGlobalVector(dom->da, &s));
+  PetscCall(PetscViewerHDF5PopGroup(v));
+  PetscCall(PetscViewerHDF5WriteAttribute(v, "/fields", "field_names", PETSC_STRING, names));
+  { /* 2-vector attributes (PETSc writes only scalar ones): collective HDF5 calls */
+    hid_t         fid, grp, spc, att;
+    const hsize_t two      = 2;
+    const char   *an[2]    = {"spacing", "origin"};
+    const double *vals[2]  = {sp, org};
+    PetscCall(PetscViewerHDF5GetFileId(v, &fid));
+    grp = H5Gopen2(fid, "/fields", H5P_DEFAULT);
+    spc = H5Screate_simple(1, &two, NULL);
+    PetscCheck(grp >= 0 && spc >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "HDF5 could not open /fields");
+    for (int k = 0; k < 2; k++) {
+      att = H5Acreate2(grp, an[k], H5T_NATIVE_DOUBLE, spc, H5P_DEFAULT, H5P_DEFAULT);
+      PetscCheck(att >= 0 && H5Awrite(att, H5T_NATIVE_DOUBLE, vals[k]) >= 0 && H5Aclose(att) >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "HDF5 could not write the attribute /fields/%s", an[k]);
+    }
+    PetscCheck(H5Sclose(spc) >= 0 && H5Gclose(grp) >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "HDF5 error");
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidSolverPrefixes(GritFluid fl, const char *const **prefixes, PetscInt *n)
+{
+  static const char *const poisson[] = {"pressure_"}, *const compress[] = {"compress_"};
+  PetscFunctionBeginUser;
+  *n        = fl->on ? 1 : 0;
+  *prefixes = fl->compress ? compress : poisson;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidView(GritFluid fl, PetscViewer v)
+{
+  PetscFunctionBeginUser;
+  if (!fl->on) {
+    PetscCall(PetscViewerASCIIPrintf(v, "Fluid: none (buoyancy only)\n"));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(PetscViewerASCIIPrintf(v, "Fluid: %s Darcy, mu %g Pa s, Carman-Kozeny K %g, a %g m, rho_s clamped to [%g, %g], 3-D factor %g; pressure force %s, fluid-plate drag %s, added mass %s; solve at most every %" PetscInt_FMT " steps and every %g of the drag relaxation time\n", fl->compress ? "compressible" : "incompressible", (double)fl->mu,
+                                   (double)fl->K_cc, (double)fl->a_perm, (double)fl->rs_min, (double)fl->rs_max, (double)fl->f3d, fl->pressure_force ? "on" : "off", fl->plate_drag ? "on" : "off", fl->added_mass ? "on" : "off", fl->solve_every, (double)fl->tau_frac));
+  if (fl->compress) PetscCall(GritCompressView(fl->compress, v));
+  else PetscCall(GritPressureView(fl->poisson, v));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidDestroy(GritFluid *fl)
+{
+  PetscFunctionBeginUser;
+  if (!*fl) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(GritPressureDestroy(&(*fl)->poisson));
+  PetscCall(GritCompressDestroy(&(*fl)->compress));
+  PetscCall(VecDestroy(&(*fl)->kmu));
+  PetscCall(VecDestroy(&(*fl)->rhs));
+  PetscCall(VecDestroy(&(*fl)->p));
+  PetscCall(VecDestroy(&(*fl)->G));
+  PetscCall(VecDestroy(&(*fl)->Gloc));
+  PetscCall(DMDestroy(&(*fl)->daf));
+  PetscCall(PetscFree(*fl));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* ---- checkpoint state ----
+ * The pressure (also the warm start of the next solve), the node fields the forces are
+ * interpolated from between solves, the schedule and monitor counters, and each solver's
+ * history: Poisson, the coefficient of the last preconditioner build (GritPressureSetHistory
+ * rebuilds that preconditioner); compressible, the TS state, its reference porosity and time,
+ * and the mass at the first solve. The compressible TS keeps multistep history (BDF) that
+ * PETSc does not let us restore, so at a checkpoint it restarts its history, in the writing
+ * run and in the restarted run alike. */
+static PetscErrorCode FluidFingerprint(void *ctx, GritFingerprint *fp)
+{
+  GritFluid fl = (GritFluid)ctx;
+  PetscFunctionBeginUser;
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_density", "-fluid_density (kg/m^3)", fl->rho_f));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_model", "-fluid_model (0 none, 1 darcy)", fl->on));
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_viscosity", "-fluid_viscosity (Pa s)", fl->mu));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_carman_kozeny", "-fluid_carman_kozeny", fl->K_cc));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_rs_min", "-fluid_solid_fraction_min", fl->rs_min));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_rs_max", "-fluid_solid_fraction_max", fl->rs_max));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_f3d", "-fluid_factor_3d", fl->f3d));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_a_perm", "-fluid_permeability_radius (m)", fl->a_perm));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_pressure_force", "-fluid_pressure_force", fl->pressure_force));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_added_mass", "-fluid_added_mass", fl->added_mass));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_plate_drag", "-fluid_plate_drag", fl->plate_drag));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_solve_every", "-fluid_solve_every", fl->solve_every));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_tau_fraction", "-fluid_solve_tau_fraction", fl->tau_frac));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_bulk_modulus", "-fluid_bulk_modulus (Pa; inf: incompressible)", fl->K_T < PETSC_INFINITY ? fl->K_T : -1));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* the Vec under a given dataset name, its own name kept */
+static PetscErrorCode ViewNamed(Vec x, const char *name, PetscViewer v, PetscBool load)
+{
+  const char *cur;
+  char        keep[256];
+  PetscFunctionBeginUser;
+  PetscCall(PetscObjectGetName((PetscObject)x, &cur));
+  PetscCall(PetscStrncpy(keep, cur, sizeof(keep)));
+  PetscCall(PetscObjectSetName((PetscObject)x, name));
+  if (load) PetscCall(VecLoad(x, v));
+  else PetscCall(VecView(x, v));
+  PetscCall(PetscObjectSetName((PetscObject)x, keep));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* the counters of the module and its solvers, in one list for save and load */
+typedef struct {
+  PetscInt    nint, nreal;
+  PetscInt   *ival[8];
+  const char *iname[8];
+  PetscReal  *rval[8];
+  const char *rname[8];
+} Counters;
+
+static void CountersOf(GritFluid fl, PetscInt *pc_since, PetscInt *pc_built, Counters *c)
+{
+  c->nint = c->nreal = 0;
+  c->ival[c->nint] = &fl->next_solve, c->iname[c->nint++] = "next_solve";
+  c->ival[c->nint] = &fl->interval, c->iname[c->nint++] = "interval";
+  c->ival[c->nint] = &fl->nsolves, c->iname[c->nint++] = "nsolves";
+  c->ival[c->nint] = &fl->kspits, c->iname[c->nint++] = "kspits";
+  c->rval[c->nreal] = &fl->tau_min, c->rname[c->nreal++] = "tau_min";
+  if (fl->poisson) {
+    c->ival[c->nint] = pc_since, c->iname[c->nint++] = "pressure_pc_updates_since_build";
+    c->ival[c->nint] = pc_built, c->iname[c->nint++] = "pressure_pc_built";
+  }
+  if (fl->compress) {
+    PetscReal *t, *mref;
+    GritCompressGetState(fl->compress, NULL, NULL, &t, &mref);
+    c->rval[c->nreal] = t, c->rname[c->nreal++] = "compress_time";
+    c->rval[c->nreal] = mref, c->rname[c->nreal++] = "compress_mass_reference";
+    c->rval[c->nreal] = &fl->mass0, c->rname[c->nreal++] = "fluid_mass0";
+  }
+}
+
+static PetscErrorCode FluidSave(void *ctx, PetscViewer v)
+{
+  GritFluid   fl = (GritFluid)ctx;
+  Vec         vec[4], cbuild = NULL;
+  const char *name[4];
+  PetscInt    n = StateVecs(fl, vec, name), since = 0, built = 0;
+  PetscBool   b = PETSC_FALSE;
+  Counters    c;
+  PetscFunctionBeginUser;
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  if (fl->poisson) PetscCall(GritPressureGetHistory(fl->poisson, &cbuild, &since, &b));
+  built = b;
+  CountersOf(fl, &since, &built, &c);
+  PetscCall(PetscViewerHDF5PushGroup(v, "/fluid"));
+  for (PetscInt k = 0; k < n; k++) PetscCall(ViewNamed(vec[k], name[k], v, PETSC_FALSE));
+  if (cbuild) PetscCall(ViewNamed(cbuild, "pressure_pc_coefficient", v, PETSC_FALSE));
+  PetscCall(PetscViewerHDF5PopGroup(v));
+  for (PetscInt k = 0; k < c.nint; k++) PetscCall(PetscViewerHDF5WriteAttribute(v, "/fluid", c.iname[k], PETSC_INT, c.ival[k]));
+  for (PetscInt k = 0; k < c.nreal; k++) PetscCall(PetscViewerHDF5WriteAttribute(v, "/fluid", c.rname[k], PETSC_REAL, c.rval[k]));
+  if (fl->compress && fl->nsolves > 0) PetscCall(GritCompressResetHistory(fl->compress, fl->Gloc));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode FluidLoad(void *ctx, PetscViewer v)
+{
+  GritFluid   fl = (GritFluid)ctx;
+  Vec         vec[4], cbuild = NULL;
+  const char *name[4];
+  PetscInt    n = StateVecs(fl, vec, name), since = 0, built = 0;
+  PetscBool   b;
+  Counters    c;
+  PetscFunctionBeginUser;
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  if (fl->poisson) PetscCall(GritPressureGetHistory(fl->poisson, &cbuild, &since, &b));
+  CountersOf(fl, &since, &built, &c);
+  PetscCall(PetscViewerHDF5PushGroup(v, "/fluid"));
+  for (PetscInt k = 0; k < n; k++) PetscCall(ViewNamed(vec[k], name[k], v, PETSC_TRUE));
+  if (cbuild) PetscCall(ViewNamed(cbuild, "pressure_pc_coefficient", v, PETSC_TRUE));
+  PetscCall(PetscViewerHDF5PopGroup(v));
+  for (PetscInt k = 0; k < c.nint; k++) PetscCall(PetscViewerHDF5ReadAttribute(v, "/fluid", c.iname[k], PETSC_INT, NULL, c.ival[k]));
+  for (PetscInt k = 0; k < c.nreal; k++) PetscCall(PetscViewerHDF5ReadAttribute(v, "/fluid", c.rname[k], PETSC_REAL, NULL, c.rval[k]));
+  PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  if (fl->poisson) PetscCall(GritPressureSetHistory(fl->poisson, cbuild, since, (PetscBool)built));
+  if (fl->compress && fl->nsolves > 0) PetscCall(GritCompressResetHistory(fl->compress, fl->Gloc));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidStateModule(GritFluid fl, GritStateModule *m)
+{
+  PetscFunctionBeginUser;
+  m->name        = "fluid";
+  m->fingerprint = FluidFingerprint;
+  m->save        = FluidSave;
+  m->load        = FluidLoad;
+  m->ctx         = fl;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* -help: let PETSc list the options of both pressure solvers (their KSP/PC and TS/SNES), whatever
+   the scene, on a small grid made for the purpose */
+PetscErrorCode GritFluidHelpSolvers(MPI_Comm comm)
+{
+  DM           da, daf;
+  GritPressure P;
+  GritCompress C;
+  PetscFunctionBeginUser;
+  PetscCall(DMDACreate2d(comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_STAR, 9, 9, PETSC_DECIDE, PETSC_DECIDE, 1, 1, NULL, NULL, &da));
+  PetscCall(DMSetUp(da));
+  PetscCall(DMDACreate2d(comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_BOX, 9, 9, PETSC_DECIDE, PETSC_DECIDE, GF_NF, 1, NULL, NULL, &daf));
+  PetscCall(DMSetUp(daf));
+  PetscCall(GritPressureCreate(da, 1, 1, &P));
+  PetscCall(GritCompressCreate(daf, 1, 1, 1e5, 0.9, &C));
+  PetscCall(GritPressureDestroy(&P));
+  PetscCall(GritCompressDestroy(&C));
+  PetscCall(DMDestroy(&da));
+  PetscCall(DMDestroy(&daf));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

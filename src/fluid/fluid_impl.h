@@ -1,0 +1,50 @@
+/* Private to fluid/: the module struct. */
+#pragma once
+#include "fluid.h"
+#include "grid.h"
+#include "pressure.h"
+#include "compress.h"
+
+struct _n_GritFluid {
+  MPI_Comm comm;
+  /* -fluid_ */
+  PetscInt  model;          /* 0 none, 1 darcy */
+  PetscReal rho_f;          /* density (kg/m^3) */
+  PetscReal mu;             /* viscosity (Pa s) */
+  PetscReal K_cc;           /* Carman-Kozeny constant */
+  PetscReal rs_min, rs_max; /* solid fraction clamps in kappa and n */
+  PetscReal f3d;            /* 2-D -> 3-D solid fraction factor */
+  PetscReal a_perm;         /* grain radius in Carman-Kozeny (m); 0: d/2 */
+  PetscBool pressure_force, added_mass, plate_drag;
+  PetscInt  solve_every;    /* largest number of grain steps between pressure solves */
+  PetscReal tau_frac;       /* solve at least every tau_frac * tau_min / dt steps */
+  PetscReal K_T;            /* bulk modulus (Pa); inf: incompressible */
+  PetscBool on;
+  /* grid (borrowed from the engine) and fields */
+  const GritDomain *dom;
+  PetscReal         h, rho_m; /* plate gap, grain density: from the engine */
+  DM                daf;      /* box-stencil DMDA, GF_NF dof, the ownership of the pressure DMDA */
+  Vec               G, Gloc;  /* node fields (global, ghosted local) */
+  Vec               kmu, rhs, p; /* kappa/mu, the Poisson rhs, the pressure: on the pressure DMDA */
+  GritPressure      poisson;  /* K_T = inf: incompressible (KSP) */
+  GritCompress      compress; /* K_T finite: compressible (TS) */
+  /* the solve schedule */
+  PetscInt  next_solve, interval;
+  PetscReal tau_min; /* smallest drag relaxation time rho_m kappa rho_s / mu of the last fields (s) */
+  /* statistics */
+  PetscReal mass0; /* compressible: fluid mass at the first solve (m^2) */
+  PetscInt  nsolves, kspits, nchecked;
+  PetscReal dep_grains[3], dep_grid[3]; /* last deposition: solid area, momentum (V v) over grains and over nodes */
+};
+
+PetscErrorCode GritFluidDeposit(GritFluid, const GritDem *);
+PetscErrorCode GritFluidPoissonRHS(GritFluid);
+PetscErrorCode GritFluidForces(GritFluid, GritDem *);
+PetscBool      GritFluidSolveDue(GritFluid, const GritDem *);
+PetscErrorCode GritFluidScheduleNext(GritFluid, const GritDem *);
+PetscErrorCode GritFluidRegisterEvents(void);
+
+typedef struct {
+  PetscLogEvent deposit, pressure, force;
+} GritFluidEvents;
+extern GritFluidEvents GritFluidLog;

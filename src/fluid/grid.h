@@ -1,0 +1,46 @@
+/* The node-centred grid of the fluid: the layout of the node fields, the control areas and the
+ * bilinear ("halo", thesis eq. 4.11) weights. Shared by the deposition, the pressure operators
+ * (Poisson and TS) and the fluid forces, so that each rule is written once. */
+#pragma once
+#include <petscsys.h>
+
+/* node fields on the box-stencil field DMDA. GF_KMU: kappa/mu; GF_DRS: d/dt of the deposited
+   solid area (m^2/s) */
+enum { GF_RS, GF_KMU, GF_UX, GF_UY, GF_P, GF_PHI2, GF_DRS, GF_NF };
+
+/* the fields a snapshot holds (/fields/<name>): one table for the writer, the XDMF index and,
+   through the file's field_names attribute, gritpy */
+typedef struct {
+  const char *name;
+  PetscInt    comp;  /* first GF_* component */
+  PetscInt    ncomp; /* 1, or 2 for a vector (written as one dataset; XDMF lists its components instead) */
+  const char *unit;
+} GritField;
+extern const GritField GritFluidFields[];
+extern const PetscInt  GritFluidNFields;
+
+/* a node on an edge of the cell owns half a control volume in that direction */
+static inline PetscReal GritEdgeFactor(PetscInt i, PetscInt M) { return (i == 0 || i == M - 1) ? 0.5 : 1.0; }
+
+/* control area of node (i, j): hx hy inside, half on an edge, a quarter in a corner */
+static inline PetscReal GritControlArea(PetscReal hx, PetscReal hy, PetscInt i, PetscInt j, PetscInt Mx, PetscInt My) { return hx * hy * GritEdgeFactor(i, Mx) * GritEdgeFactor(j, My); }
+
+/* Bilinear cell and weights of a point, clamped to the grid (ihx, ihy: inverse spacings). A
+ * cast, not floor(): without SSE4.1 floor() is a library call. */
+static inline void GritGridCell(PetscReal x, PetscReal y, PetscReal ihx, PetscReal ihy, PetscInt Mx, PetscInt My, PetscInt *i, PetscInt *j, PetscReal *tx, PetscReal *ty)
+{
+  PetscReal fx = x * ihx, fy = y * ihy;
+  PetscInt  a, b;
+  fx  = fx < 0 ? 0 : fx;
+  fy  = fy < 0 ? 0 : fy;
+  a   = (PetscInt)fx;
+  b   = (PetscInt)fy;
+  a   = a > Mx - 2 ? Mx - 2 : a;
+  b   = b > My - 2 ? My - 2 : b;
+  fx -= a;
+  fy -= b;
+  *tx = fx > 1 ? 1 : fx;
+  *ty = fy > 1 ? 1 : fy;
+  *i  = a;
+  *j  = b;
+}

@@ -1,0 +1,214 @@
+/* Initial state like the experiment (-init_): a jittered lattice settles as a
+ * dry packing at the bottom, the cell is turned over (in-plane rotation by pi),
+ * grains are tagged (horizontal layers, 10 % random tracers) and released.
+ * The settled, flipped packing is cached in HDF5 and reused when the
+ * parameters it depends on match exactly. Every random number is a hash of
+ * (seed, stream, id), so the state does not depend on the rank count. */
+#include "run.h"
+#include <stddef.h>
+
+static const char *const InitTypes[] = {"settle", "hex", "file", "none", NULL};
+
+#define IN(m) offsetof(GritInit, m)
+static const GritOption InitOpts[] = {
+  {"-type", GRIT_OPT_ENUM, IN(type), 0, GRIT_INIT_SETTLE, NULL, 0, 0, 0, "-", "Initial state: settle (lattice, settle, flip), hex (touching hex lattice on the floor), file (grains from a grit HDF5 snapshot), none", InitTypes, NULL},
+  {"-seed", GRIT_OPT_INT, IN(seed), 0, 4928, NULL, -INFINITY, INFINITY, 0, "-", "Seed of the diameters, jitter and tracers", NULL, "any integer"},
+  {"-layers", GRIT_OPT_INT, IN(nlayers), 0, 8, NULL, 1, INFINITY, 0, "-", "Number of horizontal colour layers", NULL, NULL},
+  {"-tracer_fraction", GRIT_OPT_REAL, IN(tracer_frac), 0, 0.1, NULL, 0, 1, 0, "-", "Fraction of random tracer grains", NULL, NULL},
+  {"-lattice_gap", GRIT_OPT_REAL, IN(lattice_gap), 0, 0.02, NULL, 0, 1, GRIT_OPT_HI_OPEN, "-", "Initial lattice spacing over the largest diameter, minus 1", NULL, NULL},
+  {"-hex_spacing", GRIT_OPT_REAL, IN(hex_spacing), 0, 1.0, NULL, 0.5, 4, 0, "-", "Hex lattice spacing in mean diameters, -init_type hex", NULL, NULL},
+  {"-settle_time", GRIT_OPT_REAL, IN(settle_tmax), 0, 1.0, NULL, 0, INFINITY, 0, "s", "Longest settling time", NULL, NULL},
+  {"-settle_ke", GRIT_OPT_REAL, IN(settle_ke), 0, 1e-3, NULL, 0, INFINITY, GRIT_OPT_LO_OPEN, "-", "Settled when kinetic energy / (N m g d) falls below this", NULL, NULL},
+  {"-settle_drag", GRIT_OPT_REAL, IN(settle_drag), 0, -1, "-1 (2 sqrt(g/H), H the packing height)", -INFINITY, INFINITY, 0, "1/s", "Extra linear drag while settling; < 0: 2 sqrt(g/H), H the packing height", NULL, "any (< 0: derived)"},
+  {"-jitter_velocity", GRIT_OPT_REAL, IN(vjitter), 0, -1, "-1 (0.01 sqrt(g d))", -INFINITY, INFINITY, 0, "m/s", "Random initial speed; < 0: 0.01 sqrt(g d)", NULL, "any (< 0: derived)"},
+  {"-flip", GRIT_OPT_BOOL, IN(flip), 0, 1, NULL, 0, 0, 0, "-", "Turn the settled packing upside down", NULL, NULL},
+  {"-cache", GRIT_OPT_BOOL, IN(use_cache), 0, 1, NULL, 0, 0, 0, "-", "Reuse/store the settled packing in -init_cache_dir", NULL, NULL},
+  {"-cache_dir", GRIT_OPT_STRING, IN(cache_dir), PETSC_MAX_PATH_LEN, 0, "cache", 0, 0, 0, "-", "Directory of cached packings", NULL, "a writable directory"},
+  {"-file", GRIT_OPT_STRING, IN(file), PETSC_MAX_PATH_LEN, 0, "", 0, 0, 0, "-", "Grit HDF5 snapshot to start from, -init_type file", NULL, "a grit snapshot (with -init_type file)"},
+};
+#undef IN
+const GritOptionTable GritInitOptions = {"init_", "Initial state", InitOpts, GRIT_NOPTS(InitOpts), NULL};
+
+PetscErrorCode GritInitSetFromOptions(GritInit *in, MPI_Comm comm)
+{
+  PetscFunctionBeginUser;
+  PetscCall(GritOptionsRead(comm, &GritInitOptions, in));
+  PetscCheck(in->type != GRIT_INIT_FILE || in->file[0], comm, PETSC_ERR_ARG_WRONG, "-init_type file needs -init_file FILE");
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Rows of a triangular lattice of spacing s from the floor; grain id k at the k-th site. */
+static PetscErrorCode PlaceLattice(GritSim sim, PetscReal s, PetscBool jitter)
+{
+  const GritParams *p  = &sim->dem.par;
+  const PetscReal   ay = s * PetscSqrtReal(3.0) / 2;
+  const PetscReal   vj = sim->init.vjitter;
+  PetscInt          id = 0, row = 0;
+  PetscFunctionBeginUser;
+  while (id < p->N) {
+    const PetscReal y  = p->a_max + row * ay;
+    const PetscReal x0 = p->a_max + (row % 2 ? 0.5 * s : 0);
+    PetscCheck(y + p->a_max <= p->H, sim->comm, PETSC_ERR_ARG_OUTOFRANGE, "-grain_count %" PetscInt_FMT " does not fit in the cell: the initial lattice holds %" PetscInt_FMT " grains (reduce -grain_count, -init_lattice_gap or enlarge -cell_height)", p->N, id);
+    for (PetscReal x = x0; x + p->a_max <= p->W * (1 + 1e-12) && id < p->N; x += s, id++) {
+      const PetscReal a  = 0.5 * p->d * (1 + p->spread * (2 * GritHashUniform(sim->init.seed, 0, id) - 1));
+      const PetscReal jx = jitter ? (GritHashUniform(sim->init.seed, 3, id) - 0.5) * 0.5 * (s - 2 * p->a_max) : 0;
+      const PetscReal jy = jitter ? (GritHashUniform(sim->init.seed, 4, id) - 0.5) * 0.5 * (s - 2 * p->a_max) : 0;
+      const PetscReal th = 2 * PETSC_PI * GritHashUniform(sim->init.seed, 5, id);
+      PetscCall(GritDemAddGrain(&sim->dem, id, x + jx, y + jy, vj * PetscCosReal(th), vj * PetscSinReal(th), jitter ? a : 0.5 * p->d));
+    }
+    row++;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Settle under gravity with an extra drag until the kinetic energy is small: the engine in
+ * its settling mode (dry, fixed floor, no plate friction), as the experiment fills the cell. */
+static PetscErrorCode Settle(GritSim sim)
+{
+  GritDem          *dem   = &sim->dem;
+  const GritParams *p     = &dem->par;
+  const PetscReal   mmean = p->rho_m * PETSC_PI * 0.25 * p->d * p->d * p->h;
+  const PetscReal   ke0   = sim->init.settle_ke * p->N * mmean * PetscMax(p->g, PETSC_SMALL) * p->d;
+  const PetscReal   tmin  = PetscSqrtReal(2 * p->H / PetscMax(p->g, PETSC_SMALL)) * 0.25;
+  PetscReal         ke    = 0, drag;
+  GritStatus        st;
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogStagePush(sim->stage_settle));
+  { /* default: the drag lets the top of the packing fall its compaction distance at a
+       good fraction of free fall (terminal speed g/c = sqrt(g H)/2), yet quenches the
+       motion within a few fall times; a drag set by the grain scale, sqrt(g/d), was
+       60x too slow for a 7 cm packing */
+    PetscReal ymax = 0;
+    for (PetscInt i = 0; i < dem->gr.nown; i++) ymax = PetscMax(ymax, dem->gr.re[GR_Y][i]);
+    PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &ymax, 1, MPIU_REAL, MPIU_MAX, sim->comm));
+    drag = sim->init.settle_drag >= 0 ? sim->init.settle_drag : 2 * PetscSqrtReal(p->g / PetscMax(ymax, p->d));
+  }
+  PetscCall(GritDemSetMode(dem, GRIT_DEM_SETTLE, drag));
+  PetscCall(GritDemPrime(dem));
+  PetscCall(GritDemForces(dem));
+  PetscCall(GritDemAccelerate(dem));
+  while (dem->t < sim->init.settle_tmax) {
+    PetscCall(GritDemStep(dem, &st));
+    PetscCheck(st == GRIT_STATUS_OK, sim->comm, PETSC_ERR_FP, "A grain position became NaN or Inf while settling at step %" PetscInt_FMT ", t = %g s: the contact law is not resolved (check -grain_stiffness, -dem_steps_per_contact)", dem->step, (double)dem->t);
+    if (dem->step % 200 == 0) {
+      PetscCall(GritDemKineticEnergy(dem, &ke));
+      if (dem->t > tmin && ke < ke0) break;
+      PetscCall(GritMonitorSettle(sim, ke, ke0, tmin));
+    }
+  }
+  PetscCall(GritDemKineticEnergy(dem, &ke));
+  PetscCall(PetscInfo(NULL, "Settled after %g s (%" PetscInt_FMT " steps), KE %g J\n", (double)dem->t, dem->step, (double)ke));
+  PetscCall(PetscPrintf(sim->comm, "grit: settled %" PetscInt_FMT " grains in %g s of simulated time (%" PetscInt_FMT " steps), kinetic energy %g J (threshold %g J)\n", p->N, (double)dem->t, dem->step, (double)ke, (double)ke0));
+  PetscCall(GritDemSetMode(dem, GRIT_DEM_RUN, 0));
+  PetscCall(PetscLogStagePop());
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode Flip(GritSim sim)
+{
+  GritDem    *dem = &sim->dem;
+  GritGrains *g   = &dem->gr;
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    g->re[GR_X][i] = dem->par.W - g->re[GR_X][i];
+    g->re[GR_Y][i] = dem->par.H - g->re[GR_Y][i];
+  }
+  PetscCall(GritDomainRedistribute(&dem->dom, g, dem->par.N));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode Rest(GritSim sim)
+{
+  GritGrains *g = &sim->dem.gr;
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < g->nown; i++) g->re[GR_VX][i] = g->re[GR_VY][i] = g->re[GR_AX][i] = g->re[GR_AY][i] = 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Horizontal layers of equal thickness over the packing (0 at its bottom) and random tracers. */
+static PetscErrorCode Tag(GritSim sim)
+{
+  GritGrains *g = &sim->dem.gr;
+  PetscReal   lim[2] = {PETSC_MAX_REAL, PETSC_MAX_REAL}; /* min y, -max y */
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    lim[0] = PetscMin(lim[0], g->re[GR_Y][i]);
+    lim[1] = PetscMin(lim[1], -g->re[GR_Y][i]);
+  }
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, lim, 2, MPIU_REAL, MPIU_MIN, sim->comm));
+  {
+    const PetscReal y0 = lim[0], span = PetscMax(-lim[1] - lim[0], PETSC_SMALL);
+    for (PetscInt i = 0; i < g->nown; i++) {
+      PetscInt l = (PetscInt)PetscFloorReal((g->re[GR_Y][i] - y0) / span * sim->init.nlayers);
+      g->in[GI_LAYER][i]  = PetscMin(PetscMax(l, 0), sim->init.nlayers - 1);
+      g->in[GI_TRACER][i] = GritHashUniform(sim->init.seed, 2, g->in[GI_ID][i]) < sim->init.tracer_frac;
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Everything the settled packing depends on, as text; its hash names the cache file. */
+static PetscErrorCode CacheKey(GritSim sim, char *key, size_t len, char *path, size_t plen)
+{
+  const GritParams *p  = &sim->dem.par;
+  const GritInit   *in = &sim->init;
+  uint64_t          h  = 1469598103934665603ULL;
+  PetscFunctionBeginUser;
+  PetscCall(PetscSNPrintf(key, len, "settle-v2 W=%.17g H=%.17g h=%.17g N=%" PetscInt_FMT " d=%.17g spread=%.17g rho_m=%.17g rho_f=%.17g e=%.17g k=%.17g g=%.17g dt=%.17g seed=%" PetscInt_FMT " gap=%.17g tmax=%.17g ke=%.17g drag=%.17g vj=%.17g flip=%d",
+                          (double)p->W, (double)p->H, (double)p->h, p->N, (double)p->d, (double)p->spread, (double)p->rho_m, (double)p->rho_f, (double)p->e, (double)p->k, (double)p->g, (double)sim->dem.dt, in->seed, (double)in->lattice_gap, (double)in->settle_tmax,
+                          (double)in->settle_ke, (double)in->settle_drag, (double)in->vjitter, (int)in->flip));
+  for (const char *c = key; *c; c++) h = (h ^ (unsigned char)*c) * 1099511628211ULL;
+  PetscCall(PetscSNPrintf(path, plen, "%s/packing-%016llx.h5", in->cache_dir, (unsigned long long)h));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritInitApply(GritSim sim)
+{
+  GritInit *in  = &sim->init;
+  GritDem  *dem = &sim->dem;
+  PetscFunctionBeginUser;
+  if (in->vjitter < 0) in->vjitter = 0.01 * PetscSqrtReal(dem->par.g * dem->par.d);
+  switch ((GritInitType)in->type) {
+  case GRIT_INIT_NONE:
+    break;
+  case GRIT_INIT_HEX:
+    PetscCall(PlaceLattice(sim, in->hex_spacing * dem->par.d, PETSC_FALSE));
+    PetscCall(Tag(sim));
+    break;
+  case GRIT_INIT_FILE: {
+    PetscReal t;
+    PetscCall(GritSnapshotReadGrains(dem, in->file, &t, NULL, NULL)); /* keeps the file's tags */
+  } break;
+  case GRIT_INIT_SETTLE: {
+    char      key[2048], path[PETSC_MAX_PATH_LEN];
+    PetscBool match = PETSC_FALSE, exists = PETSC_FALSE;
+    PetscCall(CacheKey(sim, key, sizeof(key), path, sizeof(path)));
+    if (in->use_cache) PetscCall(PetscTestFile(path, 'r', &exists));
+    if (exists) {
+      PetscReal t;
+      PetscCall(GritSnapshotReadGrains(dem, path, &t, &match, key));
+      if (match) PetscCall(PetscPrintf(sim->comm, "grit: reusing the settled packing %s\n", path));
+      else {
+        PetscCall(PetscPrintf(sim->comm, "grit: cached packing %s does not match the parameters: settling again\n", path));
+        dem->gr.nown = dem->gr.nghost = 0;
+      }
+    }
+    if (!match) {
+      PetscCall(PlaceLattice(sim, 2 * dem->par.a_max * (1 + in->lattice_gap), PETSC_TRUE));
+      PetscCall(Settle(sim));
+      if (in->flip) PetscCall(Flip(sim));
+      PetscCall(Rest(sim));
+      dem->t    = 0;
+      dem->step = 0;
+      if (in->use_cache) {
+        if (!dem->dom.rank) PetscCall(GritMkdirP(in->cache_dir));
+        PetscCallMPI(MPI_Barrier(sim->comm));
+        PetscCall(GritSnapshotWrite(dem, NULL, path, key));
+        PetscCall(PetscPrintf(sim->comm, "grit: cached the settled packing in %s\n", path));
+      }
+    }
+    PetscCall(Tag(sim));
+  } break;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -1,0 +1,109 @@
+/* run: the driver - the top layer, where control starts and every report is made.
+ *
+ *   sim.c      GritSim: the modules wired together, the guarded step (the algorithm of one
+ *              coupled step), the time loop, checkpoints due and signals
+ *   guard.c    -guard_   checks of grains and fields, and the one way a run stops on trouble
+ *              (message, diag_<step>.h5, error); checks and reports, never steps
+ *   inject.c             the guards' test fault injection (hidden -guard_test_* options)
+ *   init.c     -init_    initial states: lattice, settling (the engine's settling mode), turning
+ *                        over, tags, the packing cache
+ *   monitor.c            progress lines (-grit_monitor)
+ *   options.c  -grit_    the list of every options table (help, docs, the unused-option check),
+ *                        -grit_check
+ */
+#pragma once
+#include "../io/io.h"
+
+/* ------------------------------------------------------------------ */
+/* -grit_: the driver's own options */
+typedef struct {
+  PetscBool monitor;
+  PetscInt  monitor_every, timing_warmup;
+  char      restart[PETSC_MAX_PATH_LEN];
+  PetscBool check;
+  PetscBool options_doc; /* hidden: print docs/options.md and stop */
+} GritRunOptions;
+
+/* ------------------------------------------------------------------ */
+/* Initial state (-init_) */
+typedef enum { GRIT_INIT_SETTLE, GRIT_INIT_HEX, GRIT_INIT_FILE, GRIT_INIT_NONE } GritInitType;
+typedef struct {
+  PetscInt  type; /* GritInitType */
+  PetscInt  seed;
+  PetscInt  nlayers;
+  PetscReal tracer_frac;
+  PetscReal lattice_gap; /* lattice spacing / max diameter - 1 */
+  PetscReal hex_spacing; /* lattice spacing / mean diameter (hex init) */
+  PetscReal settle_tmax; /* s */
+  PetscReal settle_ke;   /* KE / (N m g d) threshold */
+  PetscReal settle_drag; /* 1/s */
+  PetscBool flip, use_cache;
+  char      cache_dir[PETSC_MAX_PATH_LEN];
+  char      file[PETSC_MAX_PATH_LEN];
+  PetscReal vjitter; /* initial random speed (m/s) */
+} GritInit;
+
+/* ------------------------------------------------------------------ */
+typedef struct {
+  PetscLogDouble wall0, wallw; /* at the start of the run, at the end of the warm-up */
+  PetscInt       step0;
+  PetscLogDouble wlast;        /* the last line: wall clock, step, smoothed rate (steps/s) */
+  PetscInt       slast;
+  PetscReal      rate;
+} GritMonitor;
+
+/* ------------------------------------------------------------------ */
+/* Guards (-guard_) */
+typedef enum { GRIT_GUARD_NONE, GRIT_GUARD_NAN_GRAIN, GRIT_GUARD_OUTSIDE, GRIT_GUARD_OVERLAP, GRIT_GUARD_NAN_FIELD, GRIT_GUARD_COUNT, GRIT_GUARD_SOLVER, GRIT_GUARD_ERROR } GritGuardCause;
+typedef struct {
+  PetscReal max_overlap; /* abort above this overlap, fraction of d */
+  PetscInt  every;       /* steps between the collective grain/field checks */
+  PetscBool failed;      /* the report ran already */
+  char      errmsg[1024];
+  char      inject[32]; /* hidden test options: the fault injected before step inject_step */
+  PetscInt  inject_step, inject_id;
+} GritGuard;
+
+typedef struct _n_GritSim *GritSim;
+struct _n_GritSim {
+  MPI_Comm       comm;
+  GritRunOptions run;
+  GritDem        dem;
+  GritFluid      fl;
+  GritInit       init;
+  GritOutput     out;
+  GritMonitor    mon;
+  GritCheckpoint ck;
+  GritGuard      guard;
+  PetscBool      restarted;
+  PetscInt       exit_code;            /* 128 + signal number after a signal stop, else 0 */
+  PetscInt       options_check_solves; /* the full unused-option check is due once this many fluid solves are done (-1: done) */
+  PetscLogStage  stage_settle, stage_run, stage_io;
+};
+
+PetscErrorCode GritSimCreate(MPI_Comm, GritSim *);
+PetscErrorCode GritSimSetFromOptions(GritSim);
+PetscErrorCode GritSimSetUpModules(GritSim); /* grid, lists, solvers, checkpoint registry; grit's options checked */
+PetscErrorCode GritSimSetUp(GritSim);        /* modules, output directories, then the initial state or the restart */
+PetscErrorCode GritSimPrime(GritSim);        /* the forces at t0 */
+PetscErrorCode GritSimStep(GritSim);         /* one guarded step */
+PetscErrorCode GritSimRun(GritSim);
+PetscErrorCode GritSimView(GritSim, PetscViewer);
+PetscErrorCode GritSimDestroy(GritSim *);
+
+PetscErrorCode GritRunSetFromOptions(GritRunOptions *, MPI_Comm);
+PetscErrorCode GritOptionTables(const GritOptionTable *const **, PetscInt *);
+size_t         GritHelpText(char *buf, size_t len);             /* plain C: before PetscInitialize */
+PetscErrorCode GritSimCheckOptions(GritSim, PetscBool all);      /* unused options: grit's own (all: every prefix) */
+PetscErrorCode GritSimCheckScene(GritSim);                       /* -grit_check */
+
+PetscErrorCode GritInitSetFromOptions(GritInit *, MPI_Comm);
+PetscErrorCode GritInitApply(GritSim);
+
+PetscErrorCode GritMonitorStep(GritSim, PetscBool force);
+PetscErrorCode GritMonitorSettle(GritSim, PetscReal ke, PetscReal ke0, PetscReal tmin);
+
+PetscErrorCode GritGuardSetFromOptions(GritGuard *, MPI_Comm);
+PetscErrorCode GritGuardCheck(GritSim, GritGuardCause *);                        /* collective checks of grains and fields */
+PetscErrorCode GritGuardReport(GritSim, GritGuardCause, const char *detail);     /* message, diag_<step>.h5, error */
+PetscErrorCode GritInjectFault(GritSim, PetscBool after_step);

@@ -1,0 +1,265 @@
+/* The simulation: the modules wired together, the guarded step and the time loop.
+ *
+ * One coupled step (thesis eq. 4.12 with the Darcy forces of eq. 4.8):
+ *   GritDemDrift    first half kick, drift, predicted velocity; lists rebuilt or ghosts refreshed
+ *   GritDemForces   gravity with buoyancy, walls, contacts, plate-friction caps at t + dt
+ *   GritFluidStep   the pressure deposited and solved when due; the fluid forces added
+ *   GritDemKick     second half kick; the clock advances
+ * Lower layers return a status or raise a collective error; this driver turns either into the
+ * guards' report. Then, in the time loop: guards, snapshot, monitor, checkpoint or signal. */
+#include "run.h"
+#include "../fluid/grid.h"
+
+PetscErrorCode GritSimCreate(MPI_Comm comm, GritSim *sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscNew(sim));
+  (*sim)->comm                 = comm;
+  (*sim)->options_check_solves = -1; /* set by GritSimSetUp */
+  { /* once per process: a stage name registered twice is an error */
+    static PetscLogStage settle = -1, run, io;
+    if (settle < 0) {
+      PetscCall(PetscLogStageRegister("Settle", &settle));
+      PetscCall(PetscLogStageRegister("Run", &run));
+      PetscCall(PetscLogStageRegister("Output", &io));
+    }
+    (*sim)->stage_settle = settle;
+    (*sim)->stage_run    = run;
+    (*sim)->stage_io     = io;
+  }
+  PetscCall(GritFluidCreate(comm, &(*sim)->fl));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimSetFromOptions(GritSim sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(GritFluidSetFromOptions(sim->fl)); /* first: the grain engine needs the fluid density */
+  PetscCall(GritDemSetFromOptions(&sim->dem, sim->comm, GritFluidDensity(sim->fl)));
+  PetscCall(GritInitSetFromOptions(&sim->init, sim->comm));
+  PetscCall(GritOutputSetFromOptions(&sim->out, sim->comm));
+  PetscCall(GritCheckpointSetFromOptions(&sim->ck, sim->comm, sim->out.dir));
+  PetscCall(GritGuardSetFromOptions(&sim->guard, sim->comm));
+  PetscCall(GritRunSetFromOptions(&sim->run, sim->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimSetUpModules(GritSim sim)
+{
+  GritStateModule m;
+  PetscFunctionBeginUser;
+  PetscCall(GritDemSetUp(&sim->dem));
+  PetscCall(GritFluidSetUp(sim->fl, &sim->dem));
+  /* what a checkpoint holds, in the order a restart loads it */
+  PetscCall(GritDemStateModule(&sim->dem, &m));
+  PetscCall(GritCheckpointRegister(&sim->ck, &m));
+  PetscCall(GritFluidStateModule(sim->fl, &m));
+  PetscCall(GritCheckpointRegister(&sim->ck, &m));
+  PetscCall(GritOutputStateModule(&sim->out, &m));
+  PetscCall(GritCheckpointRegister(&sim->ck, &m));
+  PetscCall(GritSimCheckOptions(sim, PETSC_FALSE)); /* every module has read its options now */
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Bytes of one checkpoint (an estimate for the free-space check). */
+static PetscLogDouble CheckpointBytes(GritSim sim)
+{
+  PetscLogDouble b = 16384 + 8.0 * (GR_NREAL + GI_NINT + 4) * sim->dem.par.N;
+  if (GritFluidOn(sim->fl)) b += 8.0 * (GF_NF + 2) * sim->dem.dom.Mx * sim->dem.dom.My;
+  return b;
+}
+
+PetscErrorCode GritSimSetUp(GritSim sim)
+{
+  GritFluidStats st;
+  PetscFunctionBeginUser;
+  PetscCall(GritSimSetUpModules(sim));
+  PetscCall(GritOutputPrepare(&sim->out, &sim->dem, sim->fl, sim->dem.t_final, sim->dem.max_steps)); /* before any compute (settling is compute) */
+  PetscCall(GritCheckpointPrepare(&sim->ck, CheckpointBytes(sim)));
+  /* then the solvers' options: PETSc reads some (monitors, reasons) only in a solve, so the
+     check waits for the next solve of a restarted run and for the first TS step (the second
+     fluid solve) of a compressible one; GritSimStep does it when due */
+  sim->options_check_solves = -1;
+  if (sim->run.restart[0]) {
+    PetscCall(GritCheckpointRestart(&sim->ck, sim->run.restart));
+    sim->restarted = PETSC_TRUE;
+    PetscCall(GritFluidGetStats(sim->fl, &st));
+    sim->options_check_solves = GritFluidOn(sim->fl) ? st.nsolves + 1 : 0;
+  } else {
+    PetscCall(GritInitApply(sim));
+    PetscCall(GritDemCheckGrains(&sim->dem));
+    PetscCall(GritSimPrime(sim));
+    PetscCall(GritFluidGetStats(sim->fl, &st));
+    if (GritFluidOn(sim->fl) && st.compressible) sim->options_check_solves = 2;
+    else PetscCall(GritSimCheckOptions(sim, PETSC_TRUE));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimPrime(GritSim sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(GritDemPrime(&sim->dem));
+  PetscCall(GritDemForces(&sim->dem));
+  PetscCall(GritFluidStep(sim->fl, &sim->dem));
+  PetscCall(GritDemAccelerate(&sim->dem));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* the algorithm of one coupled step */
+static PetscErrorCode Step(GritSim sim, GritStatus *st)
+{
+  PetscFunctionBeginUser;
+  PetscCall(GritDemDrift(&sim->dem, st));
+  if (*st) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(GritDemForces(&sim->dem));
+  PetscCall(GritFluidStep(sim->fl, &sim->dem));
+  PetscCall(GritDemKick(&sim->dem));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* One step under the guards: an error raised inside the step (solver divergence, migration,
+ * ...) and a bad status are reported by GritGuardReport; then the periodic checks. */
+PetscErrorCode GritSimStep(GritSim sim)
+{
+  GritErrRecord  rec;
+  GritStatus     st = GRIT_STATUS_OK;
+  GritGuardCause cause;
+  PetscErrorCode ierr;
+  PetscFunctionBeginUser;
+  PetscCall(GritErrRecordInit(&rec));
+  PetscCall(PetscPushErrorHandler(GritRecordErrorHandler, &rec));
+  ierr = GritInjectFault(sim, PETSC_FALSE);
+  if (!ierr) ierr = Step(sim, &st);
+  PetscCall(PetscPopErrorHandler());
+  if (ierr) {
+    if (rec.self && sim->dem.dom.size > 1) {
+      /* raised on one rank only: the others cannot join a collective diagnostic */
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "grit: GUARD: error on rank %d at step %" PetscInt_FMT ", t = %.9g s: %s; no diagnostic snapshot (the error was not collective); aborting\n", (int)sim->dem.dom.rank, sim->dem.step, (double)sim->dem.t, rec.msg));
+      PETSCABORT(PETSC_COMM_WORLD, ierr);
+    }
+    PetscCall(GritGuardReport(sim, ierr == PETSC_ERR_NOT_CONVERGED ? GRIT_GUARD_SOLVER : ierr == PETSC_ERR_FP ? GRIT_GUARD_NAN_GRAIN : GRIT_GUARD_ERROR, rec.msg));
+  }
+  if (st == GRIT_STATUS_NAN_GRAIN) PetscCall(GritGuardReport(sim, GRIT_GUARD_NAN_GRAIN, "non-finite position after the drift"));
+  PetscCall(GritInjectFault(sim, PETSC_TRUE));
+  if (sim->dem.step % sim->guard.every == 0) {
+    PetscCall(GritGuardCheck(sim, &cause));
+    if (cause != GRIT_GUARD_NONE) PetscCall(GritGuardReport(sim, cause, NULL));
+  }
+  if (sim->options_check_solves >= 0) {
+    GritFluidStats fs;
+    PetscCall(GritFluidGetStats(sim->fl, &fs));
+    if (!GritFluidOn(sim->fl) || fs.nsolves >= sim->options_check_solves) {
+      PetscCall(GritSimCheckOptions(sim, PETSC_TRUE));
+      sim->options_check_solves = -1;
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* a checkpoint due, or a signal: write it (and stop after a signal) */
+static PetscErrorCode Checkpoints(GritSim sim, PetscBool *stop)
+{
+  GritCheckpointAction act;
+  int                  sig;
+  const char          *reason;
+  PetscFunctionBeginUser;
+  *stop = PETSC_FALSE;
+  PetscCall(GritCheckpointPoll(&sim->ck, sim->dem.step, &act, &sig, &reason));
+  if (act == GRIT_CKPT_SIGNAL) {
+    PetscCall(PetscPrintf(sim->comm, "grit: caught %s at step %" PetscInt_FMT ", t = %.9g s: writing a checkpoint and stopping\n", reason, sim->dem.step, (double)sim->dem.t));
+    PetscCall(GritCheckpointWrite(&sim->ck, sim->dem.t, sim->dem.step, reason));
+    PetscCall(PetscPrintf(sim->comm, "grit: stopped by %s; continue with -grit_restart %s\n", reason, sim->ck.dir));
+    sim->exit_code = 128 + sig;
+    *stop          = PETSC_TRUE;
+  } else if (act == GRIT_CKPT_DUE) PetscCall(GritCheckpointWrite(&sim->ck, sim->dem.t, sim->dem.step, reason));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode Output(GritSim sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogStagePush(sim->stage_io));
+  PetscCall(GritOutputMaybeWrite(&sim->out, &sim->dem, sim->fl));
+  PetscCall(PetscLogStagePop());
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimRun(GritSim sim)
+{
+  GritDem  *dem = &sim->dem;
+  PetscBool stop = PETSC_FALSE;
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogStagePush(sim->stage_run));
+  PetscCall(PetscTime(&sim->mon.wall0));
+  sim->mon.step0 = dem->step;
+  sim->mon.wlast = 0;
+  sim->mon.rate  = 0;
+  if (!sim->restarted) { /* a restarted run keeps its counters and wrote this snapshot already */
+    PetscCall(GritDemResetOverlapRecord(dem));
+    PetscCall(Output(sim));
+  }
+  PetscCall(GritMonitorStep(sim, PETSC_TRUE));
+  sim->mon.wallw = sim->mon.wall0;
+  while (!stop && dem->t < dem->t_final - 0.5 * dem->dt && (dem->max_steps < 0 || dem->step < dem->max_steps)) {
+    if (dem->step - sim->mon.step0 == sim->run.timing_warmup && sim->run.timing_warmup > 0) {
+      PetscCallMPI(MPI_Barrier(sim->comm));
+      PetscCall(PetscTime(&sim->mon.wallw));
+    }
+    PetscCall(GritSimStep(sim));
+    PetscCall(Output(sim));
+    PetscCall(GritMonitorStep(sim, PETSC_FALSE));
+    PetscCall(Checkpoints(sim, &stop));
+  }
+  if (sim->ck.at_end && !sim->exit_code) PetscCall(GritCheckpointWrite(&sim->ck, dem->t, dem->step, "end of run"));
+  PetscCall(GritMonitorStep(sim, PETSC_TRUE));
+  PetscCall(PetscLogStagePop());
+  {
+    PetscLogDouble now;
+    const PetscInt timed = dem->step - sim->mon.step0 - sim->run.timing_warmup;
+    PetscCallMPI(MPI_Barrier(sim->comm));
+    PetscCall(PetscTime(&now));
+    if (timed > 0)
+      PetscCall(PetscPrintf(sim->comm, "grit: timing: %.4f s for %" PetscInt_FMT " steps after %" PetscInt_FMT " warm-up steps: %.4f us per grain-step on %d ranks\n", (double)(now - sim->mon.wallw), timed, sim->run.timing_warmup,
+                            (double)(1e6 * (now - sim->mon.wallw) / ((PetscReal)timed * dem->par.N)), (int)dem->dom.size));
+  }
+  {
+    PetscReal ov;
+    PetscInt  nb;
+    PetscCall(GritDemMaxOverlap(dem, &ov));
+    PetscCall(GritDemListBuilds(dem, &nb));
+    PetscCall(PetscPrintf(sim->comm, "grit: done: %" PetscInt_FMT " steps to t = %g s; maximum overlap reached %.4f %% of d (target %.4f %%); %" PetscInt_FMT " neighbour-list builds\n", dem->step, (double)dem->t, (double)(100 * ov / dem->par.d), (double)(100 * dem->par.ov_target), nb));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* -grit_check: the scene set up to the grains, shown, and no further */
+PetscErrorCode GritSimCheckScene(GritSim sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(GritSimSetUpModules(sim));
+  PetscCall(GritSimView(sim, PETSC_VIEWER_STDOUT_WORLD));
+  PetscCall(PetscPrintf(sim->comm, "grit: -grit_check: the scene is valid\n"));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimView(GritSim sim, PetscViewer v)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerASCIIPrintf(v, "grit %s on %d ranks\n", GRIT_VERSION_STRING, (int)sim->dem.dom.size));
+  PetscCall(GritDemView(&sim->dem, v));
+  PetscCall(GritFluidView(sim->fl, v));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimDestroy(GritSim *sim)
+{
+  PetscFunctionBeginUser;
+  if (!*sim) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(GritFluidDestroy(&(*sim)->fl));
+  PetscCall(GritDemDestroy(&(*sim)->dem));
+  PetscCall(GritOutputDestroy(&(*sim)->out));
+  PetscCall(PetscFree(*sim));
+  PetscCall(GritOptionsClearDefaults()); /* the solver defaults grit set are not the user's unused options */
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

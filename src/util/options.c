@@ -1,0 +1,309 @@
+/* Options tables: one table per module (prefix, title, and per option its name, type, default,
+ * unit, allowed range and help). From the table come the defaults and the database reads with
+ * their range checks (GritOptionsRead), the -help text (GritOptionsHelpText, plain C so that it
+ * can be built before PetscInitialize and handed to it as the help string) and docs/options.md
+ * (GritOptionsMarkdown). Values are parsed by grit, not by PETSc, so that every bad value -
+ * a typo, nan, inf where it means nothing, an integer beyond PetscInt - gets a message naming
+ * the option and its allowed range. */
+#include "util.h"
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static void *Member(void *obj, const GritOption *o) { return (char *)obj + o->off; }
+
+static int FmtNum(char *b, size_t n, double v)
+{
+  if (isinf(v)) return snprintf(b, n, "%sinf", v < 0 ? "-" : "");
+  return snprintf(b, n, "%g", v);
+}
+
+/* "> 0", "[0, 1)", "any", "none, darcy", ... with the unit */
+static void RangeText(const GritOption *o, char *buf, size_t len)
+{
+  char      lo[32], hi[32];
+  const int du = o->unit && o->unit[0] && strcmp(o->unit, "-");
+  size_t    k  = 0;
+  buf[0]       = 0;
+  if (o->range) {
+    snprintf(buf, len, "%s", o->range);
+    return;
+  }
+  switch (o->type) {
+  case GRIT_OPT_BOOL:
+    snprintf(buf, len, "true or false");
+    return;
+  case GRIT_OPT_ENUM:
+    for (const char *const *c = o->choices; c && *c; c++) k += (size_t)snprintf(buf + k, k < len ? len - k : 0, "%s%s", c == o->choices ? "" : ", ", *c);
+    return;
+  case GRIT_OPT_STRING:
+    snprintf(buf, len, "a path");
+    return;
+  default:
+    break;
+  }
+  FmtNum(lo, sizeof lo, o->lo);
+  FmtNum(hi, sizeof hi, o->hi);
+  if (isinf(o->lo) && isinf(o->hi)) k = (size_t)snprintf(buf, len, "any");
+  else if (isinf(o->hi)) k = (size_t)snprintf(buf, len, "%s %s", (o->flags & GRIT_OPT_LO_OPEN) ? ">" : ">=", lo);
+  else if (isinf(o->lo)) k = (size_t)snprintf(buf, len, "%s %s", (o->flags & GRIT_OPT_HI_OPEN) ? "<" : "<=", hi);
+  else k = (size_t)snprintf(buf, len, "%c%s, %s%c", (o->flags & GRIT_OPT_LO_OPEN) ? '(' : '[', lo, hi, (o->flags & GRIT_OPT_HI_OPEN) ? ')' : ']');
+  if (du && k < len) k += (size_t)snprintf(buf + k, len - k, " %s", o->unit);
+  if ((o->flags & GRIT_OPT_INF) && k < len) snprintf(buf + k, len - k, ", or inf");
+}
+
+PetscErrorCode GritOptionRangeText(const GritOption *o, char *buf, size_t len)
+{
+  PetscFunctionBeginUser;
+  RangeText(o, buf, len);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static void DefaultText(const GritOption *o, char *buf, size_t len)
+{
+  if (o->sdef) {
+    snprintf(buf, len, "%s", o->sdef[0] ? o->sdef : "(none)");
+    return;
+  }
+  switch (o->type) {
+  case GRIT_OPT_BOOL:
+    snprintf(buf, len, "%s", o->def != 0 ? "true" : "false");
+    break;
+  case GRIT_OPT_ENUM:
+    snprintf(buf, len, "%s", o->choices[(int)o->def]);
+    break;
+  case GRIT_OPT_INT:
+    snprintf(buf, len, "%lld", (long long)o->def);
+    break;
+  default:
+    FmtNum(buf, len, o->def);
+  }
+}
+
+PetscErrorCode GritOptionDefaultText(const GritOption *o, char *buf, size_t len)
+{
+  PetscFunctionBeginUser;
+  DefaultText(o, buf, len);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static int InRange(const GritOption *o, double v)
+{
+  if (isinf(v) && (o->flags & GRIT_OPT_INF) && v > 0) return 1;
+  if ((o->flags & GRIT_OPT_LO_OPEN) ? !(v > o->lo) : !(v >= o->lo)) return 0;
+  if ((o->flags & GRIT_OPT_HI_OPEN) ? !(v < o->hi) : !(v <= o->hi)) return 0;
+  return 1;
+}
+
+/* the value of a number option: nan is never a value; inf only where the table allows it */
+static PetscErrorCode ParseNumber(MPI_Comm comm, const char *prefix, const GritOption *o, const char *s, double *v)
+{
+  char  range[160];
+  char *end;
+  PetscFunctionBeginUser;
+  RangeText(o, range, sizeof range);
+  PetscCheck(s[0], comm, PETSC_ERR_ARG_WRONG, "Option -%s%s needs a value: allowed %s", prefix, o->name + 1, range);
+  *v = strtod(s, &end);
+  while (*end == ' ') end++;
+  PetscCheck(end != s && *end == 0 && !isnan(*v), comm, PETSC_ERR_ARG_WRONG, "Option -%s%s = %s is not a number: allowed %s", prefix, o->name + 1, s, range);
+  PetscCheck(!isinf(*v) || (o->flags & GRIT_OPT_INF), comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -%s%s = %s is out of range: allowed %s (a finite number)", prefix, o->name + 1, s, range);
+  if (o->type == GRIT_OPT_INT) {
+    PetscCheck(*v == floor(*v), comm, PETSC_ERR_ARG_WRONG, "Option -%s%s = %s is not an integer: allowed %s", prefix, o->name + 1, s, range);
+    PetscCheck(*v >= (double)PETSC_MIN_INT && *v <= (double)PETSC_MAX_INT, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -%s%s = %s is out of range: allowed %s (and at most %lld, the largest PetscInt)", prefix, o->name + 1, s, range, (long long)PETSC_MAX_INT);
+  }
+  PetscCheck((o->flags & GRIT_OPT_NOCHECK) || InRange(o, *v), comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -%s%s = %s is out of range: allowed %s", prefix, o->name + 1, s, range);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ReadOption(MPI_Comm comm, const GritOptionTable *t, const GritOption *o, void *obj)
+{
+  void     *m = Member(obj, o);
+  PetscBool set;
+  PetscFunctionBeginUser;
+  switch (o->type) {
+  case GRIT_OPT_REAL:
+  case GRIT_OPT_INT: {
+    char   s[256];
+    double v = o->def;
+    PetscCall(PetscOptionsGetString(NULL, t->prefix, o->name, s, sizeof s, &set));
+    if (set) PetscCall(ParseNumber(comm, t->prefix, o, s, &v));
+    if (o->type == GRIT_OPT_REAL) *(PetscReal *)m = (PetscReal)v;
+    else *(PetscInt *)m = (PetscInt)v;
+  } break;
+  case GRIT_OPT_BOOL: {
+    PetscBool b = o->def != 0 ? PETSC_TRUE : PETSC_FALSE;
+    PetscCall(PetscOptionsGetBool(NULL, t->prefix, o->name, &b, &set));
+    *(PetscBool *)m = b;
+  } break;
+  case GRIT_OPT_ENUM: {
+    PetscInt n = 0, k = (PetscInt)o->def;
+    char     s[256];
+    while (o->choices[n]) n++;
+    PetscCall(PetscOptionsGetString(NULL, t->prefix, o->name, s, sizeof s, &set));
+    if (set) {
+      char range[160];
+      RangeText(o, range, sizeof range);
+      for (k = 0; k < n; k++) {
+        PetscBool eq;
+        PetscCall(PetscStrcasecmp(s, o->choices[k], &eq));
+        if (eq) break;
+      }
+      PetscCheck(k < n, comm, PETSC_ERR_ARG_WRONG, "Option -%s%s = %s is not one of the choices: allowed %s", t->prefix, o->name + 1, s, range);
+    }
+    *(PetscInt *)m = k;
+  } break;
+  case GRIT_OPT_STRING: {
+    char *dst = (char *)m;
+    if (o->sdef) PetscCall(PetscStrncpy(dst, o->sdef, o->len));
+    else if (o->len) dst[0] = 0;
+    PetscCall(PetscOptionsGetString(NULL, t->prefix, o->name, dst, o->len, &set));
+  } break;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritOptionsRead(MPI_Comm comm, const GritOptionTable *t, void *obj)
+{
+  PetscFunctionBeginUser;
+  for (PetscInt k = 0; k < t->n; k++)
+    if (!(t->opts[k].flags & GRIT_OPT_STAGED)) PetscCall(ReadOption(comm, t, &t->opts[k], obj));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritOptionsReadOne(MPI_Comm comm, const GritOptionTable *t, const char *name, void *obj)
+{
+  PetscFunctionBeginUser;
+  for (PetscInt k = 0; k < t->n; k++) {
+    PetscBool eq;
+    PetscCall(PetscStrcmp(t->opts[k].name, name, &eq));
+    if (eq) {
+      PetscCall(ReadOption(comm, t, &t->opts[k], obj));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  }
+  SETERRQ(comm, PETSC_ERR_PLIB, "Option table -%s has no entry %s", t->prefix, name);
+}
+
+/* -help: grit's options, grouped by table; plain C, usable before PetscInitialize */
+size_t GritOptionsHelpText(const GritOptionTable *const *tabs, PetscInt ntab, char *buf, size_t len)
+{
+  size_t k = 0;
+#define OUT(...) (k += (size_t)snprintf(buf + (k < len ? k : len), k < len ? len - k : 0, __VA_ARGS__))
+  for (PetscInt t = 0; t < ntab; t++) {
+    const GritOptionTable *T = tabs[t];
+    OUT("\n%s (-%s):\n", T->title, T->prefix);
+    if (T->note) OUT("  %s\n", T->note);
+    for (PetscInt i = 0; i < T->n; i++) {
+      const GritOption *o = &T->opts[i];
+      char              d[96], r[160], name[96];
+      if (o->flags & GRIT_OPT_HIDDEN) continue;
+      DefaultText(o, d, sizeof d);
+      RangeText(o, r, sizeof r);
+      snprintf(name, sizeof name, "-%s%s", T->prefix, o->name + 1);
+      OUT("  %-30s %s%s%s%s. Default %s; allowed %s\n", name, o->help, o->unit && o->unit[0] && strcmp(o->unit, "-") ? " (" : "", o->unit && o->unit[0] && strcmp(o->unit, "-") ? o->unit : "", o->unit && o->unit[0] && strcmp(o->unit, "-") ? ")" : "", d, r);
+    }
+  }
+#undef OUT
+  return k;
+}
+
+PetscErrorCode GritOptionsMarkdown(const GritOptionTable *const *tabs, PetscInt ntab, FILE *f)
+{
+  PetscFunctionBeginUser;
+  for (PetscInt t = 0; t < ntab; t++) {
+    const GritOptionTable *T = tabs[t];
+    fprintf(f, "\n## %s (`-%s`)\n\n", T->title, T->prefix);
+    if (T->note) fprintf(f, "%s\n\n", T->note);
+    fprintf(f, "| option | default | meaning (unit) | allowed |\n|---|---|---|---|\n");
+    for (PetscInt i = 0; i < T->n; i++) {
+      const GritOption *o = &T->opts[i];
+      char              d[96], r[160];
+      if (o->flags & GRIT_OPT_HIDDEN) continue;
+      DefaultText(o, d, sizeof d);
+      RangeText(o, r, sizeof r);
+      fprintf(f, "| `-%s%s` | %s | %s (%s) | %s |\n", T->prefix, o->name + 1, d, o->help, o->unit && o->unit[0] ? o->unit : "-", r);
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* ---- option values grit inserts itself (solver defaults) ---- */
+#define GRIT_MAX_DEFAULTS 64
+static char     DefaultNames[GRIT_MAX_DEFAULTS][128];
+static PetscInt NDefaults = 0;
+
+PetscErrorCode GritOptionsSetDefault(const char *name, const char *value)
+{
+  PetscBool set;
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsHasName(NULL, NULL, name, &set));
+  if (set) PetscFunctionReturn(PETSC_SUCCESS); /* the user's value (or ours from before) stands */
+  PetscCheck(NDefaults < GRIT_MAX_DEFAULTS, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Too many solver defaults");
+  PetscCall(PetscStrncpy(DefaultNames[NDefaults++], name, sizeof DefaultNames[0]));
+  PetscCall(PetscOptionsSetValue(NULL, name, value));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscBool GritOptionsIsDefault(const char *name)
+{
+  for (PetscInt k = 0; k < NDefaults; k++) {
+    const char *d = DefaultNames[k] + (DefaultNames[k][0] == '-');
+    if (!strcmp(d, name + (name[0] == '-'))) return PETSC_TRUE;
+  }
+  return PETSC_FALSE;
+}
+
+PetscErrorCode GritOptionsClearDefaults(void)
+{
+  PetscFunctionBeginUser;
+  for (PetscInt k = 0; k < NDefaults; k++) PetscCall(PetscOptionsClearValue(NULL, DefaultNames[k]));
+  NDefaults = 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritOptionsStrict(PetscBool *strict)
+{
+  PetscBool set, val = PETSC_TRUE;
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsGetBool(NULL, NULL, "-options_left", &val, &set));
+  *strict = (PetscBool)(set && val);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritOptionsCheckUnused(MPI_Comm comm, const char *const *only, PetscInt nonly, const char *const *quiet, PetscInt nquiet, const char *why)
+{
+  /* read by PETSc itself at finalize */
+  static const char *const late[] = {"log_view", "options_left", "malloc_dump", "malloc_debug", "memory_view", "log_view_memory", "help"};
+  PetscBool                strict = PETSC_FALSE, noted = PETSC_FALSE;
+  PetscInt                 n;
+  char                   **names, **values;
+  PetscFunctionBeginUser;
+  PetscCall(GritOptionsStrict(&strict));
+  if (!strict) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscOptionsLeftGet(NULL, &n, &names, &values));
+  for (PetscInt i = 0; i < n; i++) {
+    PetscBool skip = GritOptionsIsDefault(names[i]), off = PETSC_FALSE;
+    for (size_t k = 0; k < sizeof late / sizeof late[0]; k++) skip = (PetscBool)(skip || !strcmp(names[i], late[k]));
+    if (!skip && only) {
+      PetscBool mine = PETSC_FALSE;
+      for (PetscInt k = 0; k < nonly; k++) mine = (PetscBool)(mine || !strncmp(names[i], only[k], strlen(only[k])));
+      skip = (PetscBool)!mine;
+    }
+    for (PetscInt k = 0; k < nquiet && !skip; k++) off = (PetscBool)(off || !strncmp(names[i], quiet[k], strlen(quiet[k])));
+    if (skip) continue;
+    if (off) { /* a solver option of a physics this run switched off: not a typo */
+      if (!noted) PetscCall(PetscPrintf(comm, "grit: note: options for a solver this run does not use are ignored (%s): -%s ...\n", why ? why : "switched off", names[i]));
+      noted = PETSC_TRUE;
+      continue;
+    }
+    {
+      char msg[512];
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Unknown or unused option -%s%s%s (check its spelling; -help lists every option)", names[i], values[i] ? " " : "", values[i] ? values[i] : ""));
+      PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
+      SETERRQ(comm, PETSC_ERR_ARG_WRONG, "%s", msg);
+    }
+  }
+  PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

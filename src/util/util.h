@@ -1,0 +1,119 @@
+/* util: what every layer of grit uses and that knows nothing of grains or fluids.
+ *
+ *   options tables   one table per module declares each option's name, type, default, unit,
+ *                    allowed range and help; GritOptionsRead() sets the defaults, reads the
+ *                    database and checks the ranges; the same tables print -help and
+ *                    docs/options.md (util/options.c)
+ *   error record     an error handler that keeps the first message of an error (util/error.c)
+ *   file system      mkdir -p, free space, "is this directory writable and roomy", fsync,
+ *                    atomic rename (util/fs.c)
+ *   hash             counter-based random numbers of (seed, stream, id) (util/hash.c)
+ */
+#pragma once
+#include <petscsys.h>
+#include "compat.h"
+
+#define GRIT_VERSION_STRING "0.2.0"
+
+/* ------------------------------------------------------------------ */
+/* Options tables                                                       */
+typedef enum { GRIT_OPT_REAL, GRIT_OPT_INT, GRIT_OPT_BOOL, GRIT_OPT_STRING, GRIT_OPT_ENUM } GritOptType;
+
+enum {
+  GRIT_OPT_LO_OPEN = 1,  /* lo itself is not allowed */
+  GRIT_OPT_HI_OPEN = 2,  /* hi itself is not allowed */
+  GRIT_OPT_INF     = 4,  /* REAL: "inf" is allowed (e.g. an infinite bulk modulus) */
+  GRIT_OPT_HIDDEN  = 8,  /* test options: read and checked, not listed */
+  GRIT_OPT_NOCHECK = 16, /* the range is a rule between options, checked by the module (range text only) */
+  GRIT_OPT_STAGED  = 32  /* read later than the table, by the object it belongs to (listed, not read) */
+};
+
+typedef struct {
+  const char        *name;    /* "-width": the option is -<prefix>width */
+  GritOptType        type;
+  size_t             off;     /* offsetof(struct, member) */
+  size_t             len;     /* STRING: size of the char array */
+  double             def;     /* default of REAL, INT, BOOL (0/1), ENUM (index) */
+  const char        *sdef;    /* STRING: the default; others: how a derived default is shown (NULL: def) */
+  double             lo, hi;  /* allowed range, closed unless the flags say otherwise */
+  unsigned           flags;
+  const char        *unit;    /* "m", "kg/m^3", "-" (dimensionless), "steps" */
+  const char        *help;
+  const char *const *choices; /* ENUM: NULL-terminated names */
+  const char        *range;   /* allowed values in words, where lo/hi cannot say it; NULL: from lo/hi */
+} GritOption;
+
+typedef struct {
+  const char       *prefix; /* "cell_" */
+  const char       *title;  /* section title of -help and docs/options.md */
+  const GritOption *opts;
+  PetscInt          n;
+  const char       *note;   /* a line under the title (e.g. the PETSc options that share the prefix), or NULL */
+} GritOptionTable;
+
+#define GRIT_NOPTS(a) ((PetscInt)(sizeof(a) / sizeof((a)[0])))
+
+PetscErrorCode GritOptionsRead(MPI_Comm, const GritOptionTable *, void *obj);
+PetscErrorCode GritOptionsReadOne(MPI_Comm, const GritOptionTable *, const char *name, void *obj); /* a GRIT_OPT_STAGED entry */
+PetscErrorCode GritOptionRangeText(const GritOption *, char *buf, size_t len);
+PetscErrorCode GritOptionDefaultText(const GritOption *, char *buf, size_t len);
+size_t         GritOptionsHelpText(const GritOptionTable *const *, PetscInt ntab, char *buf, size_t len); /* plain C: usable before PetscInitialize */
+PetscErrorCode GritOptionsMarkdown(const GritOptionTable *const *, PetscInt ntab, FILE *f);
+/* an option value grit sets itself (a solver default); cleared again by GritOptionsClearDefaults, so
+   that neither -options_left nor grit's own check calls it unused */
+PetscErrorCode GritOptionsSetDefault(const char *name, const char *value);
+PetscErrorCode GritOptionsClearDefaults(void);
+PetscBool      GritOptionsIsDefault(const char *name);
+/* with -options_left (not "no"): every option left unused whose name starts with one of the
+   prefixes only[] (NULL: any option) is an error naming it, except those under quiet[] (the
+   solvers of a physics the run switched off: a note, why) */
+PetscErrorCode GritOptionsCheckUnused(MPI_Comm, const char *const *only, PetscInt nonly, const char *const *quiet, PetscInt nquiet, const char *why);
+PetscErrorCode GritOptionsStrict(PetscBool *strict);
+
+/* ------------------------------------------------------------------ */
+/* Error record: an error handler that keeps the first message of an error */
+typedef struct {
+  char           msg[1024];
+  PetscErrorCode code;
+  PetscBool      self; /* raised on one rank only (a communicator of size 1 inside a parallel run) */
+} GritErrRecord;
+PetscErrorCode GritErrRecordInit(GritErrRecord *);
+PetscErrorCode GritRecordErrorHandler(MPI_Comm, int, const char *, const char *, PetscErrorCode, PetscErrorType, const char *, void *);
+
+/* ------------------------------------------------------------------ */
+/* File system */
+PetscErrorCode GritMkdirP(const char *dir);                        /* on the calling rank */
+PetscErrorCode GritFreeBytes(const char *dir, PetscLogDouble *bytes); /* -1 if unknown */
+/* collective: create dir, prove it writable, refuse it (naming the option) if it has less than
+   need bytes free; *freeb (may be NULL) the free bytes (-1: unknown) */
+PetscErrorCode GritDirPrepare(MPI_Comm, const char *dir, const char *option, PetscLogDouble need, const char *what, PetscLogDouble *freeb);
+void           GritSyncPath(const char *path); /* fsync a file or directory, best effort */
+
+/* ------------------------------------------------------------------ */
+/* Counter-based random numbers: uniform in [0,1) from (seed, stream, id), rank-independent */
+PetscReal GritHashUniform(PetscInt seed, PetscInt stream, PetscInt id);
+
+/* ------------------------------------------------------------------ */
+/* Module state for checkpoints: each module states what a restart must not change (its
+ * fingerprint) and saves/loads its own state; io/checkpoint.c only walks the list. */
+typedef struct {
+  const char *key;   /* attribute name */
+  const char *label; /* what the user set, as -help spells it */
+  PetscReal   v;
+} GritSceneItem;
+
+#define GRIT_FINGERPRINT_MAX 96
+typedef struct {
+  PetscInt      n;
+  GritSceneItem it[GRIT_FINGERPRINT_MAX];
+} GritFingerprint;
+
+PetscErrorCode GritFingerprintAdd(GritFingerprint *, const char *key, const char *label, PetscReal v);
+
+typedef struct {
+  const char *name;                                    /* the module's group in the checkpoint */
+  PetscErrorCode (*fingerprint)(void *, GritFingerprint *);
+  PetscErrorCode (*save)(void *, PetscViewer);           /* collective; HDF5 viewer open for writing */
+  PetscErrorCode (*load)(void *, PetscViewer);           /* collective; the state exactly as saved */
+  void *ctx;
+} GritStateModule;
