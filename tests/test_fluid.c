@@ -1,6 +1,7 @@
 static const char help[] = "Darcy coupling (incompressible limit), verification:\n"
                            "  1. deposition conserves solid area and grain momentum exactly (round-off);\n"
-                           "  2. a uniform plug of grains falls at U = kappa (rho_m - rho_f) g rho_s / mu;\n"
+                           "  2. a uniform plug of grains falls at U = kappa (rho_m - rho_f) g rho_s / mu, and with the\n"
+                           "     implicit coupling relaxes to it by the exponential law at any tau/dt (1/100, 10; mu = 1 Pa s);\n"
                            "  3. an invalid grain (outside the cell, NaN velocity) stops with a clear error.\n"
                            "Runs on any number of ranks.\n";
 /* Plug (docs/verification.md): a square lattice of grains of spacing (hx/2, hy/2)
@@ -40,7 +41,7 @@ static PetscErrorCode Conservation(PetscInt *fails)
   PetscCall(GritSimSetFromOptions(sim));
   PetscCall(GritSimSetUp(sim));
   for (PetscInt s = 0; s < 200; s++) PetscCall(GritSimStep(sim));
-  PetscCall(GritFluidDeposit(sim->fl, &sim->dem));
+  PetscCall(GritFluidDeposit(sim->fl, &sim->dem, sim->dem.dt));
   for (PetscInt k = 0; k < 3; k++) err[k] = PetscAbsReal(sim->fl->dep_grid[k] - sim->fl->dep_grains[k]) / PetscMax(PetscAbsReal(sim->fl->dep_grains[k]), PETSC_SMALL * sim->fl->dep_grains[0]);
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "deposition: solid area %.15e m^2 (grains) vs %.15e (nodes): rel. error %.2e; momentum x %.2e, y %.2e (rel.)\n", (double)sim->fl->dep_grains[0], (double)sim->fl->dep_grid[0], (double)err[0], (double)err[1], (double)err[2]));
   /* round-off of summing ~4N terms of one sign: 4 N eps is a strict bound */
@@ -93,6 +94,71 @@ static PetscErrorCode Plug(PetscInt *fails)
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "plug: rho_s %.4f, kappa %.4e m^2, tau %.3e s, t %.3e s (%" PetscInt_FMT " steps); U = %.8e m/s, interior grains %.8e m/s (min %.8e, max %.8e): rel. error %.2e\n", (double)rs, (double)kappa, (double)tau, (double)sim->dem.t, sim->dem.step, (double)U, (double)vmean, (double)vmin,
                         (double)vmax, (double)PetscAbsReal(vmean / U - 1)));
   if (PetscAbsReal(vmin / U - 1) > 1e-4 || PetscAbsReal(vmax / U - 1) > 1e-4) (*fails)++;
+  PetscCall(GritSimDestroy(&sim));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The implicit coupling on the same band, with the viscosity chosen so that the drag time is
+ * tau = ratio * dt: each solve makes the band's velocity relax over its interval exactly as the
+ * continuous law, v - U = (v0 - U) exp(-Delta/tau) (the fitted theta; docs/model.md, "Implicit
+ * drag"), whatever the ratio. With a solve every step (the first after the one at t0, whose
+ * pressure acts from t0 to the half step after t1: 1.5 dt, uniformly), the half-step velocities obey
+ *   v(1/2) = q / 3,  v(3/2) = q = U (1 - exp(-1.5 r)),
+ *   v(n+1/2) = U + (v(n-1/2) - U) exp(-r) (n >= 2),  r = dt / tau,
+ * and velocity Verlet's full-step velocity is v(n) = (v(n-1/2) + v(n+1/2)) / 2. Interior grains
+ * (10 node spacings from the band's edges, whose disturbance is below 1e-4 there, as above) must
+ * follow it within 1e-4 |U| at every step; for tau = dt/100 the band is at U (to e^-100) after
+ * two steps: the terminal speed of a plug in one solve interval. */
+static PetscErrorCode PlugLaw(PetscReal ratio, PetscReal mu_given, PetscInt nsteps, PetscInt *fails)
+{
+  GritSim   sim;
+  PetscReal hx, hy, d = 1.4e-4, a, U, rs, kappa, dt, mu, vh, worst = 0;
+  PetscInt  nx = 32, ny = 48;
+  char      opts[1024], base[1024];
+  PetscFunctionBeginUser;
+  PetscCall(PetscSNPrintf(base, sizeof(base), "-cell_width %.17g -cell_height %.17g -grain_diameter %.17g -grain_spread 0 -grain_density 2500 -fluid_density 1065 -fluid_model darcy -grain_stiffness 50 -init_type none -da_grid_x 17 -da_grid_y 97 -pressure_ksp_rtol 1e-12 -dem_steps_per_contact 20 -grain_count %d",
+                          16 * 2.5 * d, 96 * 2.5 * d, d, 32 * ny));
+  PetscCall(MakeSim(base, &sim)); /* the time step and the band's rho_s, kappa: they do not depend on mu */
+  hx    = sim->dem.dom.hx;
+  hy    = sim->dem.dom.hy;
+  a     = 0.5 * d;
+  dt    = sim->dem.dt;
+  rs    = sim->fl->f3d * 4 * PETSC_PI * a * a / (hx * hy);
+  kappa = sim->fl->a_perm * sim->fl->a_perm * PetscPowRealInt(1 - rs, 3) / (9 * sim->fl->K_cc * rs * rs);
+  mu    = mu_given > 0 ? mu_given : sim->dem.par.rho_m * kappa * rs / (ratio * dt);
+  ratio = sim->dem.par.rho_m * kappa * rs / (mu * dt);
+  PetscCall(GritSimDestroy(&sim));
+  PetscCall(PetscSNPrintf(opts, sizeof(opts), "%s -fluid_viscosity %.17g", base, (double)mu));
+  PetscCall(MakeSim(opts, &sim));
+  {
+    PetscInt id = 0;
+    for (PetscInt j = 0; j < ny; j++)
+      for (PetscInt i = 0; i < nx; i++) PetscCall(GritDemAddGrain(&sim->dem, id++, (i + 0.5) * 0.5 * hx, 40 * hy + (j + 0.5) * 0.5 * hy, 0, 0, a));
+  }
+  U = -kappa * (sim->dem.par.rho_m - sim->dem.par.rho_f) * sim->dem.par.g * rs / mu;
+  PetscCall(GritSimPrime(sim));
+  {
+    const PetscReal r = 1 / ratio, e = PetscExpReal(-r);
+    const PetscReal q = U * (1 - PetscExpReal(-1.5 * r));
+    vh = q / 3;
+    for (PetscInt n = 1; n <= nsteps; n++) {
+      const PetscReal   vn = vh, vh1 = n == 1 ? q : U + (vh - U) * e, expect = 0.5 * (vn + vh1);
+      const GritGrains *g  = &sim->dem.gr;
+      PetscReal         dev[2] = {0, 0};
+      PetscCall(GritSimStep(sim));
+      for (PetscInt i = 0; i < g->nown; i++) {
+        const PetscInt row = g->in[GI_ID][i] / nx;
+        if (row < 20 || row > ny - 21) continue;
+        dev[0] = PetscMax(dev[0], PetscAbsReal(g->re[GR_VY][i] - expect));
+      }
+      PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, dev, 1, MPIU_REAL, MPIU_MAX, PETSC_COMM_WORLD));
+      worst = PetscMax(worst, dev[0] / PetscAbsReal(U));
+      if (n <= 3 || n == nsteps) PetscCall(PetscPrintf(PETSC_COMM_WORLD, "   tau = %g dt, step %" PetscInt_FMT ": expected v = %.6e m/s (%.4f U), largest deviation of an interior grain %.2e |U|\n", (double)ratio, n, (double)expect, (double)(expect / U), (double)(dev[0] / PetscAbsReal(U))));
+      vh = vh1;
+    }
+  }
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "plug relaxation, implicit coupling: tau = %g dt (mu = %.4g Pa s, U = %.6e m/s), %" PetscInt_FMT " steps: largest deviation from the discrete exponential law %.2e |U| (bound 1e-4)\n", (double)ratio, (double)mu, (double)U, nsteps, (double)worst));
+  if (!(worst <= 1e-4)) (*fails)++;
   PetscCall(GritSimDestroy(&sim));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -159,6 +225,9 @@ int main(int argc, char **argv)
   PetscCall(PetscInitialize(&argc, &argv, NULL, help));
   PetscCall(Conservation(&fails));
   PetscCall(Plug(&fails));
+  PetscCall(PlugLaw(0.01, 0, 6, &fails)); /* tau = dt / 100 */
+  PetscCall(PlugLaw(10, 0, 40, &fails));  /* tau = 10 dt */
+  PetscCall(PlugLaw(0, 1.0, 20, &fails)); /* mu = 1 Pa s (pure glycerol is 1.4) */
   PetscCall(Invalid(&fails));
   PetscCall(VanishingRhs(&fails));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s\n", fails ? "FAILED" : "PASSED"));

@@ -368,7 +368,7 @@ PetscErrorCode GritCompressStep(GritCompress C, Vec Floc, PetscReal t, Vec p)
     if (!C->user_atol) { /* an absolute Newton tolerance in terms of fluid mass: a relative one alone
                             can ask for less than round-off when the step changes little */
       SNES      snes;
-      PetscReal M;
+      PetscReal M = 0;
       PetscInt  N;
       PetscCall(TSGetSNES(C->ts, &snes));
       PetscCall(GritCompressFluidMass(C, &M));

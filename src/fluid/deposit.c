@@ -6,29 +6,69 @@
  *   rs   = f3d phi2                        3-D solid fraction (f3d = 2/3)
  *   u    = sum s V_p v_p / sum s V_p       grain velocity (0 where no grain)
  *   kmu  = kappa/mu, kappa = a^2 (1-rs_c)^3 / (9 K rs_c^2), rs_c = clamp(rs, rs_min, rs_max)
- *   drs  = sum S_p v_p . grad s            rate of change of the deposited solid area */
+ *   drs  = sum S_p v_p . grad s            rate of change of the deposited solid area
+ *   a, drsa                                the same for the accelerations of the non-fluid forces (implicit coupling) */
 #include "fluid_impl.h"
+#include <math.h>
 
-PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem)
+/* theta of the fitted theta-method: with it, a uniform plug (drag rate 1/tau, constant other
+ * forces) relaxes over an interval Delta = r tau by exactly exp(-r): theta = (r - 1 + e^-r) /
+ * (r (1 - e^-r)); 1/2 + r/12 for small r (second order), 1 for large r (L-stable) */
+static inline PetscReal FittedTheta(PetscReal r)
+{
+  if (r < 1e-3) return 0.5 + r / 12 - r * r * r / 720;
+  if (r > 40) return (r - 1) / r;
+  return (r + expm1(-r)) / (-r * expm1(-r));
+}
+
+/* The node fields the deposition needs of the last ones (rs, kappa/mu) at a grain, bilinearly */
+typedef struct {
+  const PetscScalar *a;
+  PetscInt           gxs, gys, gxm;
+} Held;
+
+/* IMP (a compile-time constant at each call): the implicit coupling deposits, besides the
+ * velocity v (the half-step velocity, the output's grain velocity), the end-of-interval velocity
+ * w = s (v + theta Delta a) of each grain, a = F/m the acceleration of the non-fluid forces, theta
+ * fitted to the drag time at the grain and s the plate-drag factor (docs/model.md, "Implicit
+ * drag"), and the weight theta Delta s of the pressure response; both per grain, so that the
+ * rate of change of the deposited solid area sums to zero over the grid (a node-wise factor
+ * would not, and the pressure equation would lose its compatibility). The explicit coupling
+ * deposits the predicted velocities vp. held: the fields of the last solve, for tau at the grain. */
+static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFluid fl, const GritDem *dem, PetscReal Delta, const Held *held, PetscReal tot[3], const int IMP)
 {
   const GritDomain *dom = fl->dom;
   const GritGrains *g   = &dem->gr;
   PetscScalar    ***a;
-  PetscInt          gxs, gys, gxm, gym, xs, ys, xm, ym;
-  const PetscReal   hx = dom->hx, hy = dom->hy, ihx = 1 / hx, ihy = 1 / hy, h = fl->h;
-  const PetscReal  *x = g->re[GR_X], *y = g->re[GR_Y], *vx = g->re[GR_VPX], *vy = g->re[GR_VPY], *r = g->re[GR_R];
-  PetscReal         tot[3] = {0, 0, 0};
+  PetscInt          gxs, gys, gxm, gym;
+  const PetscReal   ihx = 1 / dom->hx, ihy = 1 / dom->hy, h = fl->h, rsmin = fl->rs_min, rsmax = fl->rs_max;
+  const PetscReal   cpd = fl->plate_drag ? 12 * fl->mu / (fl->h * fl->h) : 0, rhof = fl->added_mass ? fl->rho_f : 0;
+  const PetscReal  *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R];
+  const PetscReal  *vx = IMP ? g->re[GR_VX] : g->re[GR_VPX], *vy = IMP ? g->re[GR_VY] : g->re[GR_VPY];
+  const PetscReal  *fx = g->fx, *fy = g->fy, *minv = g->minv;
   PetscFunctionBeginUser;
-  PetscCall(PetscLogEventBegin(GritFluidLog.deposit, 0, 0, 0, 0));
   PetscCall(VecSet(fl->Gloc, 0));
   PetscCall(DMDAGetGhostCorners(fl->daf, &gxs, &gys, NULL, &gxm, &gym, NULL));
   PetscCall(DMDAVecGetArrayDOF(fl->daf, fl->Gloc, &a));
   for (PetscInt p = 0; p < g->nown; p++) {
     PetscInt        i, j;
-    PetscReal       tx, ty;
+    PetscReal       tx, ty, wvx = vx[p], wvy = vy[p], ads = 0;
     const PetscReal S = PETSC_PI * r[p] * r[p], V = S * h;
     GritGridCell(x[p], y[p], ihx, ihy, dom->Mx, dom->My, &i, &j, &tx, &ty);
     PetscCheck(i >= gxs && i + 1 < gxs + gxm && j >= gys && j + 1 < gys + gym, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Grain %" PetscInt_FMT " at (%g, %g) m is outside the ghosted grid of its rank", g->in[GI_ID][p], (double)x[p], (double)y[p]);
+    if (IMP) { /* the drag times at the grain from the last fields */
+      const PetscScalar *n00 = held->a + GF_NF * ((j - held->gys) * held->gxm + (i - held->gxs)), *n10 = n00 + GF_NF, *n01 = n00 + GF_NF * held->gxm, *n11 = n01 + GF_NF;
+      const PetscReal    w00 = (1 - tx) * (1 - ty), w10 = tx * (1 - ty), w01 = (1 - tx) * ty, w11 = tx * ty;
+      const PetscReal    rs  = w00 * n00[GF_RS] + w10 * n10[GF_RS] + w01 * n01[GF_RS] + w11 * n11[GF_RS];
+      const PetscReal    kmu = w00 * n00[GF_KMU] + w10 * n10[GF_KMU] + w01 * n01[GF_KMU] + w11 * n11[GF_KMU];
+      const PetscReal    rsc = PetscMin(PetscMax(rs, rsmin), rsmax), phi = 1 - PetscMin(rs, rsmax);
+      const PetscReal    rhoe = fl->rho_m + rhof * phi / rsc;
+      const PetscReal    itau = 1 / (rhoe * kmu * rsc), ipd = cpd / (rsc * rhoe);
+      const PetscReal    ad = FittedTheta(Delta * (itau + ipd)) * Delta, s = 1 / (1 + ad * ipd);
+      wvx = s * (vx[p] + ad * fx[p] * minv[p]);
+      wvy = s * (vy[p] + ad * fy[p] * minv[p]);
+      ads = ad * s;
+    }
     {
       const PetscReal w[4]  = {(1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty};
       /* gradients of the weights: the rate of change of the deposited area is sum S v . grad s */
@@ -40,15 +80,46 @@ PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem)
         n[GF_KMU] += w[k] * V; /* weight of the velocity average, converted below */
         n[GF_UX] += w[k] * V * vx[p];
         n[GF_UY] += w[k] * V * vy[p];
-        n[GF_DRS] += S * (wx[k] * vx[p] + wy[k] * vy[p]);
+        n[GF_DRS] += S * (wx[k] * wvx + wy[k] * wvy);
+        if (IMP) {
+          n[GF_WX] += w[k] * V * wvx;
+          n[GF_WY] += w[k] * V * wvy;
+          n[GF_AB] += w[k] * V * ads;
+        }
       }
     }
     tot[0] += S;
     tot[1] += V * vx[p];
     tot[2] += V * vy[p];
-    PetscCheck(!PetscIsInfOrNanReal(vx[p]) && !PetscIsInfOrNanReal(vy[p]), PETSC_COMM_SELF, PETSC_ERR_FP, "Grain %" PetscInt_FMT " has a NaN or Inf velocity (%g, %g) m/s", g->in[GI_ID][p], (double)vx[p], (double)vy[p]);
+    PetscCheck(!PetscIsInfOrNanReal(wvx) && !PetscIsInfOrNanReal(wvy), PETSC_COMM_SELF, PETSC_ERR_FP, "Grain %" PetscInt_FMT " has a NaN or Inf velocity (%g, %g) m/s", g->in[GI_ID][p], (double)wvx, (double)wvy);
   }
   PetscCall(DMDAVecRestoreArrayDOF(fl->daf, fl->Gloc, &a));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Grid fields from the grains. Delta: the interval the next pressure acts (implicit coupling);
+ * 0: the fields alone (the first ones of an implicit run, from which its drag times come). */
+PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem, PetscReal Delta)
+{
+  const GritDomain *dom = fl->dom;
+  PetscScalar    ***a;
+  PetscInt          xs, ys, xm, ym;
+  const PetscReal   hx = dom->hx, hy = dom->hy;
+  const PetscBool   imp = (PetscBool)(fl->implicit && Delta > 0);
+  PetscReal         tot[3] = {0, 0, 0};
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(GritFluidLog.deposit, 0, 0, 0, 0));
+  if (imp) {
+    Held held;
+    Vec  last;
+    PetscCall(DMGetLocalVector(fl->daf, &last)); /* the fields of the last solve (Gloc is the deposit's sum) */
+    PetscCall(VecCopy(fl->Gloc, last));
+    PetscCall(DMDAGetGhostCorners(fl->daf, &held.gxs, &held.gys, NULL, &held.gxm, NULL, NULL));
+    PetscCall(VecGetArrayRead(last, &held.a));
+    PetscCall(DepositKernel(fl, dem, Delta, &held, tot, 1));
+    PetscCall(VecRestoreArrayRead(last, &held.a));
+    PetscCall(DMRestoreLocalVector(fl->daf, &last));
+  } else PetscCall(DepositKernel(fl, dem, Delta, NULL, tot, 0));
   PetscCall(VecSet(fl->G, 0));
   PetscCall(DMLocalToGlobal(fl->daf, fl->Gloc, ADD_VALUES, fl->G));
   PetscCallMPI(MPIU_Allreduce(tot, fl->dep_grains, 3, MPIU_REAL, MPIU_SUM, dom->comm));
@@ -64,7 +135,7 @@ PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem)
         PetscScalar    *n    = a[j][i];
         const PetscReal area = GritControlArea(hx, hy, i, j, dom->Mx, dom->My);
         const PetscReal phi2 = PetscRealPart(n[GF_RS]) / area, rs = fl->f3d * phi2;
-        const PetscReal rsc  = PetscMin(PetscMax(rs, fl->rs_min), fl->rs_max);
+        const PetscReal rsc  = PetscMin(PetscMax(rs, fl->rs_min), fl->rs_max), phi = 1 - PetscMin(rs, fl->rs_max);
         const PetscReal V    = PetscRealPart(n[GF_KMU]);
         fl->dep_grid[0] += PetscRealPart(n[GF_RS]);
         fl->dep_grid[1] += PetscRealPart(n[GF_UX]);
@@ -74,6 +145,17 @@ PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem)
         n[GF_UX]   = V > 0 ? n[GF_UX] / V : 0;
         n[GF_UY]   = V > 0 ? n[GF_UY] / V : 0;
         n[GF_KMU]  = a2 * PetscPowRealInt(1 - rsc, 3) / (rsc * rsc);
+        if (imp) { /* AB = <theta Delta s> b, b = 1/(rho_e rs) - (kappa/mu) (plate-drag rate) / phi */
+          const PetscReal rhoe = fl->rho_m + (fl->added_mass ? fl->rho_f * phi / rsc : 0);
+          const PetscReal ipd  = fl->plate_drag ? 12 * fl->mu / (fl->h * fl->h * rsc * rhoe) : 0;
+          n[GF_WX] = V > 0 ? n[GF_WX] / V : 0;
+          n[GF_WY] = V > 0 ? n[GF_WY] / V : 0;
+          n[GF_AB] = V > 0 ? n[GF_AB] / V * (1 / (rhoe * rsc) - PetscRealPart(n[GF_KMU]) * ipd / phi) : 0;
+        } else {
+          n[GF_WX] = n[GF_UX];
+          n[GF_WY] = n[GF_UY];
+          n[GF_AB] = 0;
+        }
         /* drag relaxation time of a grain here, rho_m kappa rho_s / mu, where grains are */
         if (rs > fl->rs_min) fl->tau_min = PetscMin(fl->tau_min, fl->rho_m * PetscRealPart(n[GF_KMU]) * rsc);
       }
@@ -81,7 +163,24 @@ PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem)
   PetscCall(DMDAVecRestoreArrayDOF(fl->daf, fl->G, &a));
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, fl->dep_grid, 3, MPIU_REAL, MPIU_SUM, dom->comm));
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &fl->tau_min, 1, MPIU_REAL, MPIU_MIN, dom->comm));
+  if (fl->implicit && !imp) PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc)); /* the fields the next deposit reads */
   PetscCall(PetscLogEventEnd(GritFluidLog.deposit, 0, 0, 0, 0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The Poisson coefficient: kappa/mu, plus with the implicit coupling the response AB of the
+ * grains' end velocity to the pressure gradient (the Darcy constraint on v_end = W - AB grad p). */
+PetscErrorCode GritFluidCoefficient(GritFluid fl)
+{
+  PetscFunctionBeginUser;
+  PetscCall(VecStrideGather(fl->G, GF_KMU, fl->kmu, INSERT_VALUES));
+  if (fl->implicit) {
+    Vec ab;
+    PetscCall(DMGetGlobalVector(fl->dom->da, &ab));
+    PetscCall(VecStrideGather(fl->G, GF_AB, ab, INSERT_VALUES));
+    PetscCall(VecAXPY(fl->kmu, 1.0, ab));
+    PetscCall(DMRestoreGlobalVector(fl->dom->da, &ab));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -90,8 +189,9 @@ PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem)
  * faces (face value = mean of the two nodes, zero through the edges) minus the exact rate of
  * change of the deposited solid fraction, f3d sum_p S_p v_p . grad s_i(x_p). A purely
  * node-based div u (face means of u) cannot see velocities alternating from node to node, so
- * grains arranged that way would fall without drag; the grain term sees them. Reads the
- * ghosted fields Gloc. */
+ * grains arranged that way would fall without drag; the grain term sees them. The velocity is
+ * the coupling's W (GF_WX/WY; the grain velocity with the explicit coupling). Reads the ghosted
+ * fields Gloc. */
 PetscErrorCode GritFluidPoissonRHS(GritFluid fl)
 {
   const GritDomain *dom = fl->dom;
@@ -107,10 +207,10 @@ PetscErrorCode GritFluidPoissonRHS(GritFluid fl)
       const PetscReal ly = dom->hy * GritEdgeFactor(j, My), lx = dom->hx * GritEdgeFactor(i, Mx);
       PetscReal       out = 0;
 #define PHIU(jj, ii, c) ((1 - PetscRealPart(a[jj][ii][GF_RS])) * PetscRealPart(a[jj][ii][c]))
-      if (i < Mx - 1) out += 0.5 * (PHIU(j, i, GF_UX) + PHIU(j, i + 1, GF_UX)) * ly;
-      if (i > 0) out -= 0.5 * (PHIU(j, i, GF_UX) + PHIU(j, i - 1, GF_UX)) * ly;
-      if (j < My - 1) out += 0.5 * (PHIU(j, i, GF_UY) + PHIU(j + 1, i, GF_UY)) * lx;
-      if (j > 0) out -= 0.5 * (PHIU(j, i, GF_UY) + PHIU(j - 1, i, GF_UY)) * lx;
+      if (i < Mx - 1) out += 0.5 * (PHIU(j, i, GF_WX) + PHIU(j, i + 1, GF_WX)) * ly;
+      if (i > 0) out -= 0.5 * (PHIU(j, i, GF_WX) + PHIU(j, i - 1, GF_WX)) * ly;
+      if (j < My - 1) out += 0.5 * (PHIU(j, i, GF_WY) + PHIU(j + 1, i, GF_WY)) * lx;
+      if (j > 0) out -= 0.5 * (PHIU(j, i, GF_WY) + PHIU(j - 1, i, GF_WY)) * lx;
 #undef PHIU
       f[j][i] = -(out - fl->f3d * PetscRealPart(a[j][i][GF_DRS]));
     }

@@ -7,6 +7,7 @@
 #include <stddef.h>
 
 static const char *const FluidModels[] = {"none", "darcy", NULL};
+static const char *const Couplings[]   = {"auto", "implicit", "explicit", NULL};
 
 #define F(m) offsetof(struct _n_GritFluid, m)
 static const GritOption FluidOpts[] = {
@@ -23,7 +24,10 @@ static const GritOption FluidOpts[] = {
   {"-plate_drag", GRIT_OPT_BOOL, F(plate_drag), 0, 0, NULL, 0, 0, 0, "-", "Fluid-plate friction 12 mu v_f / h per unit plate area", NULL, NULL},
   {"-solve_every", GRIT_OPT_INT, F(solve_every), 0, 1, NULL, 1, INFINITY, 0, "steps", "Largest number of grain steps between pressure solves", NULL, NULL},
   {"-bulk_modulus", GRIT_OPT_REAL, F(K_T), 0, INFINITY, NULL, 0, INFINITY, GRIT_OPT_LO_OPEN | GRIT_OPT_INF, "Pa", "Fluid bulk modulus K_T = 1/beta_T: a number (ideal gas: the ambient pressure, 101325 for air) or inf (incompressible: Poisson solver, no TS)", NULL, NULL},
-  {"-solve_tau_fraction", GRIT_OPT_REAL, F(tau_frac), 0, 1, NULL, 0, 2, GRIT_OPT_LO_OPEN, "-", "Solve at least every this fraction of the smallest drag relaxation time rho_m kappa rho_s / mu", NULL, NULL},
+  {"-coupling", GRIT_OPT_ENUM, F(coupling), 0, 0, NULL, 0, 0, 0, "-", "Drag coupling: implicit (the pressure force acts on the grain velocities at the end of the solve interval; stable at any viscosity), explicit (the held pressure of the grain velocities at the solve; needs the interval below the drag time), auto (implicit, explicit when compressible)", Couplings, "auto, implicit (incompressible only), explicit"},
+  {"-solve_tol", GRIT_OPT_REAL, F(solve_tol), 0, 0, "0 (every -fluid_solve_every steps)", 0, 1, 0, "-", "Implicit coupling: solve when the pressure is estimated to change by this fraction of its range since the last solve (from the change between the last two solves), at most every -fluid_solve_every steps; 0: every -fluid_solve_every steps", NULL, NULL},
+  {"-extrapolate", GRIT_OPT_BOOL, F(extrapolate), 0, 0, NULL, 0, 0, 0, "-", "Between solves, extrapolate the pressure linearly in time from the last two solves (where the drag is not stiff) instead of holding it", NULL, NULL},
+  {"-solve_tau_fraction", GRIT_OPT_REAL, F(tau_frac), 0, 1, NULL, 0, 2, GRIT_OPT_LO_OPEN, "-", "Explicit coupling: solve at least every this fraction of the smallest drag relaxation time rho_m kappa rho_s / mu", NULL, NULL},
 };
 #undef F
 const GritOptionTable GritFluidOptions = {"fluid_", "Interstitial fluid (Darcy)", FluidOpts, GRIT_NOPTS(FluidOpts), NULL};
@@ -53,6 +57,8 @@ PetscErrorCode GritFluidSetFromOptions(GritFluid fl)
   PetscCheck(fl->rho_f >= 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_density = %g is out of range: allowed [0, grain density) kg/m^3", (double)fl->rho_f);
   PetscCheck(!fl->added_mass || fl->rho_f > 0, comm, PETSC_ERR_ARG_INCOMP, "-fluid_added_mass needs -fluid_density > 0");
   if (fl->K_T >= 1e300) fl->K_T = PETSC_INFINITY;
+  PetscCheck(!(fl->coupling == 1 && fl->K_T < PETSC_INFINITY), comm, PETSC_ERR_ARG_INCOMP, "Option -fluid_coupling implicit needs the incompressible pressure (-fluid_bulk_modulus inf); the compressible pressure couples explicitly (allowed: auto, explicit)");
+  fl->implicit = (PetscBool)(fl->coupling != 2 && !(fl->K_T < PETSC_INFINITY));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -78,6 +84,8 @@ PetscErrorCode GritFluidSetUp(GritFluid fl, GritDem *dem)
   PetscCall(VecDuplicate(fl->kmu, &fl->rhs));
   PetscCall(VecDuplicate(fl->kmu, &fl->p));
   PetscCall(VecSet(fl->p, 0));
+  PetscCall(VecDuplicate(fl->kmu, &fl->pprev));
+  PetscCall(VecSet(fl->pprev, 0));
   PetscCall(PetscObjectSetName((PetscObject)fl->p, "pressure"));
   if (fl->K_T < PETSC_INFINITY) PetscCall(GritCompressCreate(fl->daf, dom->hx, dom->hy, fl->K_T, fl->rs_max, &fl->compress));
   else PetscCall(GritPressureCreate(dom->da, dom->hx, dom->hy, &fl->poisson));
@@ -88,6 +96,8 @@ PetscErrorCode GritFluidSetUp(GritFluid fl, GritDem *dem)
 static PetscErrorCode Solve(GritFluid fl, PetscReal t)
 {
   PetscFunctionBeginUser;
+  PetscCall(VecCopy(fl->p, fl->pprev));
+  PetscCall(GritFluidCoefficient(fl));
   PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
   if (fl->compress) { /* compressible: advance the TS from the last solve to t */
     PetscCall(PetscLogEventBegin(GritFluidLog.pressure, 0, 0, 0, 0));
@@ -99,7 +109,6 @@ static PetscErrorCode Solve(GritFluid fl, PetscReal t)
     PetscCall(GritCompressGetStats(fl->compress, NULL, NULL, &fl->kspits));
   } else {
     PetscInt its;
-    PetscCall(VecStrideGather(fl->G, GF_KMU, fl->kmu, INSERT_VALUES));
     PetscCall(GritFluidPoissonRHS(fl));
     PetscCall(PetscLogEventBegin(GritFluidLog.pressure, 0, 0, 0, 0));
     PetscCall(GritPressureSetCoefficient(fl->poisson, fl->kmu));
@@ -109,6 +118,8 @@ static PetscErrorCode Solve(GritFluid fl, PetscReal t)
     fl->kspits += its;
   }
   fl->nsolves++;
+  fl->t_solve[0] = fl->t_solve[1];
+  fl->t_solve[1] = t;
   PetscCall(VecStrideScatter(fl->p, GF_P, fl->G, INSERT_VALUES));
   PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -119,10 +130,20 @@ PetscErrorCode GritFluidStep(GritFluid fl, GritDem *dem)
   PetscFunctionBeginUser;
   if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
   if (GritFluidSolveDue(fl, dem)) {
-    PetscCall(GritFluidDeposit(fl, dem));
+    /* the pressure of this solve acts on the velocities from the second half kick of this step
+       to the first half kick of the step of the next solve: K dt (at t0, K dt + dt/2) */
+    const PetscBool prime = (PetscBool)(dem->t_forces == dem->t);
+    if (fl->implicit) { /* the interval first: the deposition needs it */
+      PetscCall(GritFluidScheduleNext(fl, dem));
+      if (!fl->nsolves) PetscCall(GritFluidDeposit(fl, dem, 0)); /* the first fields, for the drag times at the grains */
+      PetscCall(GritFluidDeposit(fl, dem, (fl->interval + (prime ? 0.5 : 0)) * dem->dt));
+    } else { /* the interval from the drag times of these fields */
+      PetscCall(GritFluidDeposit(fl, dem, 0));
+      PetscCall(GritFluidScheduleNext(fl, dem));
+    }
     PetscCall(Solve(fl, dem->t_forces));
-    PetscCall(GritFluidScheduleNext(fl, dem));
-  }
+    PetscCall(GritFluidScheduleUpdate(fl, dem));
+  } else if (fl->extrapolate) PetscCall(GritFluidExtrapolate(fl, dem));
   PetscCall(GritFluidForces(fl, dem));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -145,11 +166,12 @@ PetscErrorCode GritFluidGetStats(GritFluid fl, GritFluidStats *s)
 }
 
 /* the state Vecs (the guards check them, the checkpoint saves them): name and Vec */
-static PetscInt StateVecs(GritFluid fl, Vec v[4], const char *name[4])
+static PetscInt StateVecs(GritFluid fl, Vec v[5], const char *name[5])
 {
   PetscInt n = 0;
   if (!fl->on) return 0;
   v[n] = fl->p, name[n++] = "pressure";
+  v[n] = fl->pprev, name[n++] = "pressure_previous";
   v[n] = fl->G, name[n++] = "node_fields";
   if (fl->compress) {
     Vec w, ref;
@@ -162,8 +184,8 @@ static PetscInt StateVecs(GritFluid fl, Vec v[4], const char *name[4])
 
 PetscErrorCode GritFluidCheckFinite(GritFluid fl, PetscBool *finite)
 {
-  Vec         v[4];
-  const char *name[4];
+  Vec         v[5];
+  const char *name[5];
   PetscInt    n = StateVecs(fl, v, name);
   PetscFunctionBeginUser;
   *finite = PETSC_TRUE;
@@ -180,8 +202,8 @@ PetscErrorCode GritFluidCheckFinite(GritFluid fl, PetscBool *finite)
 /* first non-finite entry of the fluid state: Vec name, node (i, j), component (collective) */
 PetscErrorCode GritFluidDescribeNonFinite(GritFluid fl, char *s, size_t len)
 {
-  Vec         v[4];
-  const char *name[4];
+  Vec         v[5];
+  const char *name[5];
   PetscInt    n = StateVecs(fl, v, name);
   PetscFunctionBeginUser;
   PetscCall(PetscSNPrintf(s, len, "no non-finite entry found"));
@@ -312,8 +334,11 @@ PetscErrorCode GritFluidView(GritFluid fl, PetscViewer v)
     PetscCall(PetscViewerASCIIPrintf(v, "Fluid: none (buoyancy only)\n"));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
-  PetscCall(PetscViewerASCIIPrintf(v, "Fluid: %s Darcy, mu %g Pa s, Carman-Kozeny K %g, a %g m, rho_s clamped to [%g, %g], 3-D factor %g; pressure force %s, fluid-plate drag %s, added mass %s; solve at most every %" PetscInt_FMT " steps and every %g of the drag relaxation time\n", fl->compress ? "compressible" : "incompressible", (double)fl->mu,
-                                   (double)fl->K_cc, (double)fl->a_perm, (double)fl->rs_min, (double)fl->rs_max, (double)fl->f3d, fl->pressure_force ? "on" : "off", fl->plate_drag ? "on" : "off", fl->added_mass ? "on" : "off", fl->solve_every, (double)fl->tau_frac));
+  PetscCall(PetscViewerASCIIPrintf(v, "Fluid: %s Darcy, mu %g Pa s, Carman-Kozeny K %g, a %g m, rho_s clamped to [%g, %g], 3-D factor %g; pressure force %s, fluid-plate drag %s, added mass %s; %s coupling, solve at most every %" PetscInt_FMT " steps", fl->compress ? "compressible" : "incompressible", (double)fl->mu,
+                                   (double)fl->K_cc, (double)fl->a_perm, (double)fl->rs_min, (double)fl->rs_max, (double)fl->f3d, fl->pressure_force ? "on" : "off", fl->plate_drag ? "on" : "off", fl->added_mass ? "on" : "off", fl->implicit ? "implicit" : "explicit", fl->solve_every));
+  if (!fl->implicit) PetscCall(PetscViewerASCIIPrintf(v, " and every %g of the drag relaxation time", (double)fl->tau_frac));
+  else if (fl->solve_tol > 0) PetscCall(PetscViewerASCIIPrintf(v, ", when the pressure changes by %g of its range", (double)fl->solve_tol));
+  PetscCall(PetscViewerASCIIPrintf(v, "%s\n", fl->extrapolate ? "; extrapolated between solves" : ""));
   if (fl->compress) PetscCall(GritCompressView(fl->compress, v));
   else PetscCall(GritPressureView(fl->poisson, v));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -328,6 +353,7 @@ PetscErrorCode GritFluidDestroy(GritFluid *fl)
   PetscCall(VecDestroy(&(*fl)->kmu));
   PetscCall(VecDestroy(&(*fl)->rhs));
   PetscCall(VecDestroy(&(*fl)->p));
+  PetscCall(VecDestroy(&(*fl)->pprev));
   PetscCall(VecDestroy(&(*fl)->G));
   PetscCall(VecDestroy(&(*fl)->Gloc));
   PetscCall(DMDestroy(&(*fl)->daf));
@@ -361,6 +387,9 @@ static PetscErrorCode FluidFingerprint(void *ctx, GritFingerprint *fp)
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_plate_drag", "-fluid_plate_drag", fl->plate_drag));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_solve_every", "-fluid_solve_every", fl->solve_every));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_tau_fraction", "-fluid_solve_tau_fraction", fl->tau_frac));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_coupling", "-fluid_coupling (implicit 1, explicit 0)", fl->implicit));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_solve_tol", "-fluid_solve_tol", fl->solve_tol));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_extrapolate", "-fluid_extrapolate", fl->extrapolate));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_bulk_modulus", "-fluid_bulk_modulus (Pa; inf: incompressible)", fl->K_T < PETSC_INFINITY ? fl->K_T : -1));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -383,10 +412,10 @@ static PetscErrorCode ViewNamed(Vec x, const char *name, PetscViewer v, PetscBoo
 /* the counters of the module and its solvers, in one list for save and load */
 typedef struct {
   PetscInt    nint, nreal;
-  PetscInt   *ival[8];
-  const char *iname[8];
-  PetscReal  *rval[8];
-  const char *rname[8];
+  PetscInt   *ival[12];
+  const char *iname[12];
+  PetscReal  *rval[12];
+  const char *rname[12];
 } Counters;
 
 static void CountersOf(GritFluid fl, PetscInt *pc_since, PetscInt *pc_built, Counters *c)
@@ -397,6 +426,9 @@ static void CountersOf(GritFluid fl, PetscInt *pc_since, PetscInt *pc_built, Cou
   c->ival[c->nint] = &fl->nsolves, c->iname[c->nint++] = "nsolves";
   c->ival[c->nint] = &fl->kspits, c->iname[c->nint++] = "kspits";
   c->rval[c->nreal] = &fl->tau_min, c->rname[c->nreal++] = "tau_min";
+  c->rval[c->nreal] = &fl->change, c->rname[c->nreal++] = "pressure_change";
+  c->rval[c->nreal] = &fl->t_solve[0], c->rname[c->nreal++] = "solve_time_previous";
+  c->rval[c->nreal] = &fl->t_solve[1], c->rname[c->nreal++] = "solve_time";
   if (fl->poisson) {
     c->ival[c->nint] = pc_since, c->iname[c->nint++] = "pressure_pc_updates_since_build";
     c->ival[c->nint] = pc_built, c->iname[c->nint++] = "pressure_pc_built";
@@ -413,8 +445,8 @@ static void CountersOf(GritFluid fl, PetscInt *pc_since, PetscInt *pc_built, Cou
 static PetscErrorCode FluidSave(void *ctx, PetscViewer v)
 {
   GritFluid   fl = (GritFluid)ctx;
-  Vec         vec[4], cbuild = NULL;
-  const char *name[4];
+  Vec         vec[5], cbuild = NULL;
+  const char *name[5];
   PetscInt    n = StateVecs(fl, vec, name), since = 0, built = 0;
   PetscBool   b = PETSC_FALSE;
   Counters    c;
@@ -436,8 +468,8 @@ static PetscErrorCode FluidSave(void *ctx, PetscViewer v)
 static PetscErrorCode FluidLoad(void *ctx, PetscViewer v)
 {
   GritFluid   fl = (GritFluid)ctx;
-  Vec         vec[4], cbuild = NULL;
-  const char *name[4];
+  Vec         vec[5], cbuild = NULL;
+  const char *name[5];
   PetscInt    n = StateVecs(fl, vec, name), since = 0, built = 0;
   PetscBool   b;
   Counters    c;

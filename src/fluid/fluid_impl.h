@@ -19,7 +19,10 @@ struct _n_GritFluid {
   PetscInt  solve_every;    /* largest number of grain steps between pressure solves */
   PetscReal tau_frac;       /* solve at least every tau_frac * tau_min / dt steps */
   PetscReal K_T;            /* bulk modulus (Pa); inf: incompressible */
-  PetscBool on;
+  PetscInt  coupling;       /* 0 auto, 1 implicit, 2 explicit */
+  PetscReal solve_tol;      /* relative change of the pressure per interval the schedule allows; 0: fixed interval */
+  PetscBool extrapolate;    /* the pressure between solves extrapolated linearly in time */
+  PetscBool on, implicit;
   /* grid (borrowed from the engine) and fields */
   const GritDomain *dom;
   PetscReal         h, rho_m; /* plate gap, grain density: from the engine */
@@ -30,6 +33,9 @@ struct _n_GritFluid {
   GritCompress      compress; /* K_T finite: compressible (TS) */
   /* the solve schedule */
   PetscInt  next_solve, interval;
+  PetscReal t_solve[2];  /* times of the last two solves (s) */
+  Vec       pprev;       /* the pressure of the solve before the last, for the change estimate and extrapolation */
+  PetscReal change;      /* relative change of the pressure per grain step between the last two solves */
   PetscReal tau_min; /* smallest drag relaxation time rho_m kappa rho_s / mu of the last fields (s) */
   /* statistics */
   PetscReal mass0; /* compressible: fluid mass at the first solve (m^2) */
@@ -37,11 +43,14 @@ struct _n_GritFluid {
   PetscReal dep_grains[3], dep_grid[3]; /* last deposition: solid area, momentum (V v) over grains and over nodes */
 };
 
-PetscErrorCode GritFluidDeposit(GritFluid, const GritDem *);
+PetscErrorCode GritFluidDeposit(GritFluid, const GritDem *, PetscReal Delta);
 PetscErrorCode GritFluidPoissonRHS(GritFluid);
+PetscErrorCode GritFluidCoefficient(GritFluid);
 PetscErrorCode GritFluidForces(GritFluid, GritDem *);
 PetscBool      GritFluidSolveDue(GritFluid, const GritDem *);
-PetscErrorCode GritFluidScheduleNext(GritFluid, const GritDem *);
+PetscErrorCode GritFluidScheduleNext(GritFluid, const GritDem *);   /* at a solve, before it: the interval to the next one */
+PetscErrorCode GritFluidScheduleUpdate(GritFluid, const GritDem *); /* after the solve: the change estimate */
+PetscErrorCode GritFluidExtrapolate(GritFluid, const GritDem *);    /* between solves: p extrapolated to the time of the forces */
 PetscErrorCode GritFluidRegisterEvents(void);
 
 typedef struct {

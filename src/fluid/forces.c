@@ -2,6 +2,7 @@
  * weights of the deposition, added to fx, fy (model.md section 2, thesis eq. 4.8):
  *   pressure force       -V_p grad p / rs_c
  *   fluid-plate drag     -12 mu v_f / h per unit plate area, v_f = u - (kappa/mu) grad p / phi
+ *                        (u: the grain velocity field at the end of the solve interval, GF_WX - GF_AB grad p)
  *   added mass           m + rho_f phi V_p / rs_c (the inverse inertial mass minv)
  * PF/PD/AM are compile-time constants at each call: no option branch in the grain loop. */
 #include "fluid_impl.h"
@@ -33,10 +34,12 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
         g->fx[p] -= V * gx * irsc;
         g->fy[p] -= V * gy * irsc;
       }
-      if (PD) { /* fluid velocity from Darcy: v_f = u - (kappa/mu) grad p / phi */
+      if (PD) { /* fluid velocity from Darcy: v_f = u - (kappa/mu) grad p / phi, u the grain velocity
+                   field: with the implicit coupling its value at the end of the interval, W - AB grad p */
         const PetscReal c  = w00 * n00[GF_KMU] + w10 * n10[GF_KMU] + w01 * n01[GF_KMU] + w11 * n11[GF_KMU];
-        const PetscReal ux = w00 * n00[GF_UX] + w10 * n10[GF_UX] + w01 * n01[GF_UX] + w11 * n11[GF_UX];
-        const PetscReal uy = w00 * n00[GF_UY] + w10 * n10[GF_UY] + w01 * n01[GF_UY] + w11 * n11[GF_UY];
+        const PetscReal ab = w00 * n00[GF_AB] + w10 * n10[GF_AB] + w01 * n01[GF_AB] + w11 * n11[GF_AB];
+        const PetscReal ux = w00 * n00[GF_WX] + w10 * n10[GF_WX] + w01 * n01[GF_WX] + w11 * n11[GF_WX] - ab * gx;
+        const PetscReal uy = w00 * n00[GF_WY] + w10 * n10[GF_WY] + w01 * n01[GF_WY] + w11 * n11[GF_WY] - ab * gy;
         const PetscReal cp = c / phi, k = cpd * S * irsc;
         g->fx[p] -= k * (ux - cp * gx);
         g->fy[p] -= k * (uy - cp * gy);

@@ -4,9 +4,15 @@
 #pragma once
 #include <petscsys.h>
 
-/* node fields on the box-stencil field DMDA. GF_KMU: kappa/mu; GF_DRS: d/dt of the deposited
-   solid area (m^2/s) */
-enum { GF_RS, GF_KMU, GF_UX, GF_UY, GF_P, GF_PHI2, GF_DRS, GF_NF };
+/* node fields on the box-stencil field DMDA:
+   GF_RS, GF_PHI2  3-D and 2-D solid fraction        GF_KMU  kappa/mu (m^2/(Pa s))
+   GF_UX, GF_UY    grain velocity (m/s)               GF_P    pressure (Pa)
+   GF_WX, GF_WY    the grain velocity the pressure equation sees: with the implicit coupling the
+                   velocity at the end of the solve interval before the new pressure acts
+                   (w = s (v + theta Delta a) per grain), with the explicit coupling u (m/s)
+   GF_DRS          d/dt of the deposited solid area by those velocities (m^2/s)
+   GF_AB           implicit coupling: the response of the end velocity to -grad p (m^2/(Pa s)); 0 explicit */
+enum { GF_RS, GF_KMU, GF_UX, GF_UY, GF_P, GF_PHI2, GF_DRS, GF_WX, GF_WY, GF_AB, GF_NF };
 
 /* the fields a snapshot holds (/fields/<name>): one table for the writer, the XDMF index and,
    through the file's field_names attribute, gritpy */

@@ -96,9 +96,11 @@ PetscErrorCode GritSimSetUp(GritSim sim)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode GritSimPrime(GritSim sim)
+/* the forces at t0 */
+static PetscErrorCode Prime(GritSim sim, GritStatus *st)
 {
   PetscFunctionBeginUser;
+  *st = GRIT_STATUS_OK;
   PetscCall(GritDemPrime(&sim->dem));
   PetscCall(GritDemForces(&sim->dem));
   PetscCall(GritFluidStep(sim->fl, &sim->dem));
@@ -110,6 +112,7 @@ PetscErrorCode GritSimPrime(GritSim sim)
 static PetscErrorCode Step(GritSim sim, GritStatus *st)
 {
   PetscFunctionBeginUser;
+  PetscCall(GritInjectFault(sim, PETSC_FALSE));
   PetscCall(GritDemDrift(&sim->dem, st));
   if (*st) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(GritDemForces(&sim->dem));
@@ -118,19 +121,17 @@ static PetscErrorCode Step(GritSim sim, GritStatus *st)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* One step under the guards: an error raised inside the step (solver divergence, migration,
- * ...) and a bad status are reported by GritGuardReport; then the periodic checks. */
-PetscErrorCode GritSimStep(GritSim sim)
+/* Computation under the guards: an error raised inside (solver divergence, migration, ...) and a
+ * bad status are reported by GritGuardReport. */
+static PetscErrorCode Guarded(GritSim sim, PetscErrorCode (*body)(GritSim, GritStatus *))
 {
   GritErrRecord  rec;
   GritStatus     st = GRIT_STATUS_OK;
-  GritGuardCause cause;
   PetscErrorCode ierr;
   PetscFunctionBeginUser;
   PetscCall(GritErrRecordInit(&rec));
   PetscCall(PetscPushErrorHandler(GritRecordErrorHandler, &rec));
-  ierr = GritInjectFault(sim, PETSC_FALSE);
-  if (!ierr) ierr = Step(sim, &st);
+  ierr = body(sim, &st);
   PetscCall(PetscPopErrorHandler());
   if (ierr) {
     if (rec.self && sim->dem.dom.size > 1) {
@@ -141,6 +142,22 @@ PetscErrorCode GritSimStep(GritSim sim)
     PetscCall(GritGuardReport(sim, ierr == PETSC_ERR_NOT_CONVERGED ? GRIT_GUARD_SOLVER : ierr == PETSC_ERR_FP ? GRIT_GUARD_NAN_GRAIN : GRIT_GUARD_ERROR, rec.msg));
   }
   if (st == GRIT_STATUS_NAN_GRAIN) PetscCall(GritGuardReport(sim, GRIT_GUARD_NAN_GRAIN, "non-finite position after the drift"));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimPrime(GritSim sim)
+{
+  PetscFunctionBeginUser;
+  PetscCall(Guarded(sim, Prime));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* One step under the guards, then the periodic checks and the deferred option check. */
+PetscErrorCode GritSimStep(GritSim sim)
+{
+  GritGuardCause cause;
+  PetscFunctionBeginUser;
+  PetscCall(Guarded(sim, Step));
   PetscCall(GritInjectFault(sim, PETSC_TRUE));
   if (sim->dem.step % sim->guard.every == 0) {
     PetscCall(GritGuardCheck(sim, &cause));
@@ -212,7 +229,7 @@ PetscErrorCode GritSimRun(GritSim sim)
     PetscCall(Checkpoints(sim, &stop));
   }
   if (sim->ck.at_end && !sim->exit_code) PetscCall(GritCheckpointWrite(&sim->ck, dem->t, dem->step, "end of run"));
-  PetscCall(GritMonitorStep(sim, PETSC_TRUE));
+  if (dem->step != sim->mon.slast) PetscCall(GritMonitorStep(sim, PETSC_TRUE)); /* the last line, unless just printed */
   PetscCall(PetscLogStagePop());
   {
     PetscLogDouble now;
