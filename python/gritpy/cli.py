@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 import time
 
@@ -440,16 +441,54 @@ COMMANDS = {
 }
 
 
-def main(argv=None) -> int:
+def _run(argv) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return COMMANDS[args.command](args)
+    except BrokenPipeError:
+        raise  # an OSError, but not an input error: main() ends quietly
     except (GritFormatError, ValueError, OSError) as exc:
         if args.traceback:
             raise
         print(f"gritpy: error: {exc}", file=sys.stderr)
         return 2
+
+
+def _silence_broken_streams():
+    """Point stdout/stderr at /dev/null if their reader has gone, so that the interpreter's
+    final flush does not raise BrokenPipeError again ("Exception ignored ... Broken pipe")."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except BrokenPipeError:
+            try:
+                devnull = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(devnull, stream.fileno())
+                os.close(devnull)
+            except (OSError, ValueError, AttributeError):  # not a real file (e.g. captured)
+                pass
+        except (OSError, ValueError):
+            pass
+
+
+# exit status when the reader of our output went away (gritpy info DIR | head -1): what a
+# shell reports for a C program killed by SIGPIPE, so `set -o pipefail` sees the same thing
+EXIT_BROKEN_PIPE = 128 + getattr(signal, "SIGPIPE", 13)
+
+
+def main(argv=None) -> int:
+    """Entry point of ``gritpy`` and ``python3 -m gritpy``; returns the exit status."""
+    try:
+        try:
+            return _run(argv)
+        finally:
+            # flush here, inside the handler, not at interpreter exit: with a block-buffered
+            # stdout (a pipe) the write to a closed pipe happens only now
+            sys.stdout.flush()
+    except BrokenPipeError:
+        _silence_broken_streams()
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":  # pragma: no cover
