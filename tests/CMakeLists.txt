@@ -46,5 +46,12 @@ grit_test(test_compress)
 add_test(NAME compress_1rank COMMAND test_compress)
 add_test(NAME compress_2ranks COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_ARGS} -n 2 $<TARGET_FILE:test_compress>)
 
+# ParaView picture of a small grit run and XDMF block names (tests/test_paraview.py);
+# reported as skipped when pvbatch or Xvfb is missing (scripts/setup.sh --paraview)
+add_test(NAME paraview_snapshot COMMAND ${CMAKE_COMMAND} -E env GRIT_EXE=$<TARGET_FILE:grit>
+         ${Python3_EXECUTABLE} -m pytest -q -rs -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/test_paraview.py
+         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(paraview_snapshot PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED .*pvbatch/Xvfb not found")
+
 get_property(grit_tests DIRECTORY PROPERTY TESTS)
 set_tests_properties(${grit_tests} PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1" TIMEOUT 600)
