@@ -1,4 +1,5 @@
-"""ParaView, headless: scripts/paraview_snapshot.py on a small grit run.
+"""ParaView, headless: scripts/paraview_snapshot.py on a small grit run, and the XDMF layout
+that gives ParaView block names that stay the same from one time step to the next.
 
   GRIT_EXE=build/grit /usr/bin/python3 -m pytest -q -rs tests/test_paraview.py   (ctest: paraview_snapshot)
 
@@ -13,15 +14,18 @@ OpenGL capabilities, then the view): a connection that arrives during a reset ab
 pvbatch ("bad X server connection"). On the loaded 2-core machine (load 7-8) 3 of 42
 pvbatch runs on one Xvfb without -noreset aborted so, 0 of 60 with it."""
 
+import json
 import os
 import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPT = os.path.join(ROOT, "scripts", "paraview_snapshot.py")
+PROBE = os.path.join(ROOT, "tests", "paraview_blocks.py")
 
 if not (shutil.which("pvbatch") and shutil.which("Xvfb")):
     pytest.skip("pvbatch/Xvfb not found (scripts/setup.sh --paraview)", allow_module_level=True)
@@ -128,3 +132,129 @@ def test_unknown_array_is_an_error_naming_the_arrays(grit_run, pvbatch, tmp_path
     assert r.returncode == 2
     assert ("paraview_snapshot.py: error: no field array 'nope'; field arrays: grain_velocity_x, "
             "grain_velocity_y, permeability_over_mu, pressure, solid_fraction, solid_fraction_2d") in r.stderr
+
+
+# ------------------------------------------------------- XDMF layouts and block names
+#
+# Two ways to nest the same data: grit's today (and the one planned) has one spatial
+# collection per time step holding grids "grains" and "fields"; the other has one temporal
+# collection per block, named "grains" and "fields", each holding one uniform grid per step.
+
+FIELD_ATTRS = ("solid_fraction", "solid_fraction_2d", "pressure", "permeability_over_mu",
+               "grain_velocity_x", "grain_velocity_y")
+
+
+def _item(values, dims, kind="Float"):
+    prec = 8 if kind == "Float" else 4
+    text = " ".join(repr(float(v)) if kind == "Float" else str(int(v)) for v in np.ravel(values))
+    return (f'<DataItem Dimensions="{dims}" NumberType="{kind}" Precision="{prec}" Format="XML">'
+            f'{text}</DataItem>')
+
+
+def _grains_grid(name, k, t, n=60, time=False):
+    """A grit-like Polyvertex grid: n grains on 6 rows (one layer per row), falling."""
+    rows, cols = 6, n // 6
+    i = np.arange(rows * cols)
+    x = (i % cols + 0.5) / cols * 0.005
+    y = 0.001 + (i // cols) * 2e-4 - 0.01 * t
+    attrs = {"velocity": (np.column_stack([0 * x, 0 * x - 0.01]), f"{x.size} 2", "Float", "Vector"),
+             "radius": (np.full(x.size, 7e-5), f"{x.size}", "Float", "Scalar"),
+             "id": (i, f"{x.size} 1", "Int", "Scalar"),
+             "layer": (i // cols, f"{x.size} 1", "Int", "Scalar"),
+             "tracer": (i % 7 == 0, f"{x.size} 1", "Int", "Scalar")}
+    body = "".join(f'<Attribute Name="{a}" AttributeType="{at}" Center="Node">{_item(v, d, kind)}</Attribute>'
+                   for a, (v, d, kind, at) in attrs.items())
+    return (f'<Grid Name="{name}" GridType="Uniform">' + (f'<Time Value="{t!r}"/>' if time else "")
+            + f'<Topology TopologyType="Polyvertex" NumberOfElements="{x.size}" NodesPerElement="1"/>'
+            f'<Geometry GeometryType="XY">{_item(np.column_stack([x, y]), f"{x.size} 2")}</Geometry>'
+            f'{body}</Grid>')
+
+
+def _fields_grid(name, k, t, mx=6, my=9, time=False):
+    """A grit-like field grid: 3DCoRectMesh one node thick, (z, y, x) order."""
+    dims = f"1 {my} {mx}"
+    yy, xx = np.mgrid[0:my, 0:mx]
+    body = "".join(f'<Attribute Name="{a}" AttributeType="Scalar" Center="Node">'
+                   f'{_item((yy * (j + 1) + xx + k) / (my * (j + 2)), dims)}</Attribute>'
+                   for j, a in enumerate(FIELD_ATTRS))
+    return (f'<Grid Name="{name}" GridType="Uniform">' + (f'<Time Value="{t!r}"/>' if time else "")
+            + f'<Topology TopologyType="3DCoRectMesh" Dimensions="{dims}"/>'
+            f'<Geometry GeometryType="ORIGIN_DXDYDZ">{_item([0, 0, 0], "3")}'
+            f'{_item([1, 0.008 / (my - 1), 0.005 / (mx - 1)], "3")}</Geometry>{body}</Grid>')
+
+
+LAYOUTS = ("per_step", "per_block", "per_block_in_spatial")
+
+
+def write_xdmf(path, layout, times=(0.0, 0.001, 0.002)):
+    """Write a grit-like XDMF file with inline data in one of these layouts:
+    'per_step'  : Temporal collection > per step: Spatial collection 'snap_NNNNN' > grids 'grains', 'fields'
+    'per_block' : Temporal collection 'grains' > per step: grid 'grains_NNNNN' (with its <Time>),
+                  and the same for 'fields' (both directly in the Domain)
+    'per_block_in_spatial': the two temporal collections of 'per_block' in one Spatial collection."""
+    if layout == "per_step":
+        steps = "".join(f'<Grid Name="snap_{k:05d}" GridType="Collection" CollectionType="Spatial">'
+                        f'<Time Value="{t!r}"/>{_grains_grid("grains", k, t)}{_fields_grid("fields", k, t)}</Grid>'
+                        for k, t in enumerate(times))
+        body = f'<Grid Name="grit" GridType="Collection" CollectionType="Temporal">{steps}</Grid>'
+    elif layout in ("per_block", "per_block_in_spatial"):
+        body = "".join(f'<Grid Name="{b}" GridType="Collection" CollectionType="Temporal">'
+                       + "".join(make(f"{b}_{k:05d}", k, t, time=True) for k, t in enumerate(times)) + "</Grid>"
+                       for b, make in (("grains", _grains_grid), ("fields", _fields_grid)))
+        if layout == "per_block_in_spatial":
+            body = f'<Grid Name="grit" GridType="Collection" CollectionType="Spatial">{body}</Grid>'
+    else:
+        raise ValueError(layout)
+    with open(path, "w") as fh:
+        fh.write(f'<?xml version="1.0" ?>\n<Xdmf Version="3.0">\n<Domain>\n{body}\n</Domain>\n</Xdmf>\n')
+
+
+@pytest.fixture(scope="module")
+def layouts(tmp_path_factory, display):
+    d = tmp_path_factory.mktemp("xdmf")
+    files = {name: d / f"{name}.xmf" for name in LAYOUTS}
+    for name, path in files.items():
+        write_xdmf(path, name)
+    r = subprocess.run(["pvbatch", PROBE, *map(str, files.values())], capture_output=True, text=True,
+                       timeout=120, env=dict(os.environ, DISPLAY=display))
+    assert r.returncode == 0, r.stdout + r.stderr
+    found = [json.loads(line) for line in r.stdout.splitlines() if line.startswith("{")]
+    return files, {name: res for name, res in zip(files, found)}
+
+
+def test_per_step_collections_give_names_that_change_every_step(layouts):
+    _, res = layouts
+    x = res["per_step"]["XDMFReader"]
+    assert x["names"] == [["grains", "fields"], ["grains[1]", "fields[1]"], ["grains[2]", "fields[2]"]]
+    # what a saved state's block selection holds: found at the first step only
+    assert x["fixed_selector_points"] == [60, 0, 0]
+    assert res["per_step"]["Xdmf3ReaderT"]["names"] == x["names"]
+
+
+@pytest.mark.parametrize("layout", ["per_block", "per_block_in_spatial"])
+def test_per_block_temporal_collections_give_stable_names(layouts, layout):
+    _, res = layouts
+    x = res[layout]["XDMFReader"]
+    assert x["times"] == [0.0, 0.001, 0.002]
+    assert x["names"] == [["grains", "fields"]] * 3
+    assert x["fixed_selector_points"] == [60, 60, 60]
+    assert x["grid_selection"] == [f"{b}_{k:05d}" for b in ("fields", "grains") for k in range(3)]
+    # the Xdmf3 reader names no block of this layout (it never names a collection)
+    assert res[layout]["Xdmf3ReaderT"]["names"] == [[None, None]] * 3
+
+
+def test_snapshot_of_per_block_layout(layouts, pvbatch, tmp_path):
+    files, _ = layouts
+    png = tmp_path / "b.png"
+    r = pvbatch(SCRIPT, files["per_block"], png, "--grain-array", "velocity", "--field-array", "pressure",
+                "--time", 0.001, "--size", 300, 450)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "showing t = 0.001 s; blocks grains, fields" in r.stdout
+    assert "grains coloured by velocity" in r.stdout and "fields coloured by pressure" in r.stdout
+    assert grey_levels(hsv(png)) >= 2
+
+
+if __name__ == "__main__":  # write the example layouts: python3 tests/test_paraview.py DIR
+    os.makedirs(sys.argv[1], exist_ok=True)
+    for name in LAYOUTS:
+        write_xdmf(os.path.join(sys.argv[1], f"{name}.xmf"), name)
