@@ -6,8 +6,14 @@ drawn behind them. Both blocks are found by name ('grains', 'fields'), so this w
 the XDMF that grit writes today, where ParaView's XDMF reader names the blocks of step k
 'grains[k]' and 'fields[k]', and with a layout whose names are the same at every step.
 
-  xvfb-run -a pvbatch scripts/paraview_snapshot.py out/small/snapshots.xmf out/small/paraview.png
-  xvfb-run -a pvbatch scripts/paraview_snapshot.py RUN/snapshots.xmf p.png --grain-array velocity --field-array pressure
+  xvfb-run -a -s '-screen 0 1280x1024x24 -noreset' pvbatch scripts/paraview_snapshot.py \
+      out/small/snapshots.xmf out/small/paraview.png
+  ... pvbatch scripts/paraview_snapshot.py RUN/snapshots.xmf p.png --grain-array velocity --field-array pressure
+
+(-noreset: pvbatch connects to the X server twice, and a server that resets when the
+first connection closes can refuse the second: "bad X server connection", SIGABRT. Plain
+'xvfb-run -a pvbatch' aborted so in 4 of 20 runs on the loaded 2-core machine, 0 of 20
+with -noreset.)
 
 Options: --grain-array NAME, --field-array NAME, --time T (default: last step),
 --size W H, --grain-cmap/--field-cmap PRESET, --hide grains|fields. Run with --help.
