@@ -10,7 +10,8 @@ mixing    excess path length (eq 6.2), pair separation, power-law fits
 figures   figures like thesis figs 6.1, 6.4, 6.5
 synthetic synthetic grit-format data for tests and demonstrations
 
-Command line: ``python3 -m gritpy --help``.
+Command line: ``python3 -m gritpy --help``, or ``gritpy --help`` once pip-installed
+(``pip install -e python``, see python/pyproject.toml).
 """
 
 __version__ = "0.1.0"
