@@ -14,7 +14,10 @@ import numpy as np
 
 from .io import write_snapshot
 
-__all__ = ["packing", "cellular_displacement", "write_pair", "write_run"]
+__all__ = ["packing", "cellular_displacement", "write_pair", "write_run", "Texture",
+           "LAW_EXPONENTS", "gaussian_displacements", "rice_mean", "expected_pair_separation",
+           "random_walk_drift", "expected_excess_path", "dimers", "layered_packing", "CUSP_STD",
+           "velocity_stripes"]
 
 
 def packing(
@@ -189,3 +192,207 @@ class Texture:
         moved by ``shift`` = (columns, rows) pixels."""
         r, c = np.mgrid[0:shape[0], 0:shape[1]].astype(np.float64)
         return mean + amplitude * self(c - shift[0], r - shift[1])
+
+
+# --------------------------------------------------------------------------
+# trajectories with known pair-separation exponents (thesis fig. 6.5)
+# --------------------------------------------------------------------------
+#: exponent b of |Delta r| ~ t^b of each law of :func:`gaussian_displacements`
+LAW_EXPONENTS = {"ballistic": 1.0, "diffusive": 0.5, "richardson": 1.5}
+
+
+def gaussian_displacements(n: int, times, law: str, sigma: float, seed: int = 0) -> np.ndarray:
+    """Independent 2-D displacements u_i(t) of n grains, (T, n, 2).
+
+    Every component of u_i(t) is Gaussian with mean 0 and standard deviation
+    sigma * t^b, b = LAW_EXPONENTS[law]:
+
+    * 'ballistic': u_i = v_i t with a constant velocity v_i ~ N(0, sigma^2)
+      per component (a pair's relative velocity is constant);
+    * 'diffusive': Brownian motion of diffusivity sigma^2 / 2;
+    * 'richardson': a Brownian motion run on the clock t^3, i.e. increments
+      of variance sigma^2 (t_k^3 - t_(k-1)^3): the relative diffusivity grows
+      as t^2, which is Richardson's K ~ r^(4/3) along r ~ t^(3/2).
+
+    A pair's relative displacement u_i - u_j then has per-component standard
+    deviation s(t) = sqrt(2) sigma t^b, so every reading of Delta d has a
+    closed form (:func:`expected_pair_separation`).  ``times`` must be
+    increasing and >= 0.
+    """
+    t = np.asarray(times, dtype=np.float64)
+    if np.any(np.diff(t) <= 0) or t[0] < 0:
+        raise ValueError("times must be increasing and >= 0")
+    rng = np.random.default_rng(seed)
+    if law == "ballistic":
+        v = rng.normal(0.0, sigma, (n, 2))
+        return t[:, None, None] * v[None]
+    if law not in LAW_EXPONENTS:
+        raise ValueError(f"law must be one of {', '.join(LAW_EXPONENTS)}")
+    clock = t ** (2.0 * LAW_EXPONENTS[law])
+    dc = np.diff(np.concatenate([[0.0], clock]))
+    steps = rng.normal(0.0, 1.0, (t.size, n, 2)) * (sigma * np.sqrt(dc))[:, None, None]
+    return np.cumsum(steps, axis=0)
+
+
+def dimers(n_pairs: int, diameter: float = 140e-6, r0_range=(1.0, 1.9), spacing: float = 5.0,
+           width: float = 0.01, bottom: float = 0.005, seed: int = 0) -> np.ndarray:
+    """Isolated pairs of grains: pair centres on a square lattice of
+    ``spacing`` diameters (rows of as many as fit in ``width``, from
+    ``bottom`` up), the two grains of a pair at a distance drawn uniformly
+    in ``r0_range`` diameters along a random direction.  With spacing -
+    r0_max > 2 every grain has exactly one neighbour closer than 2
+    diameters, so the pairs of :func:`gritpy.mixing.pair_separation` share
+    no grain and are independent under independent grain motions.
+    Returns positions (2 n_pairs, 2); grains 2k and 2k+1 form pair k."""
+    if spacing - r0_range[1] <= 2.0:
+        raise ValueError("dimers: spacing - r0_max must exceed 2 diameters")
+    rng = np.random.default_rng(seed)
+    a = spacing * diameter
+    per_row = max(1, int(width // a))
+    k = np.arange(n_pairs)
+    centre = np.column_stack([(k % per_row + 0.5) * a, bottom + (k // per_row + 0.5) * a])
+    r0 = rng.uniform(r0_range[0], r0_range[1], n_pairs) * diameter
+    th = rng.uniform(0.0, 2.0 * np.pi, n_pairs)
+    half = 0.5 * r0[:, None] * np.column_stack([np.cos(th), np.sin(th)])
+    out = np.empty((2 * n_pairs, 2))
+    out[0::2] = centre - half
+    out[1::2] = centre + half
+    return out
+
+
+def rice_mean(nu, s):
+    """E|nu e + s xi| for a fixed vector of length ``nu``, xi a standard 2-D
+    normal vector: the mean of the Rice distribution,
+
+        s sqrt(pi/2) L_{1/2}(-q),  q = nu^2 / (2 s^2),
+        L_{1/2}(-q) = exp(-q/2) [(1 + q) I_0(q/2) + q I_1(q/2)].
+
+    Broadcasts over nu and s; s = 0 gives nu."""
+    from scipy.special import i0e, i1e
+
+    nu = np.asarray(nu, dtype=np.float64)
+    s = np.asarray(s, dtype=np.float64)
+    nu, s = np.broadcast_arrays(nu, s)
+    out = np.array(nu, dtype=np.float64, copy=True)
+    ok = s > 0
+    q = nu[ok] ** 2 / (2.0 * s[ok] ** 2)
+    # exp(-q/2) I_k(q/2) = i_ke(q/2)
+    out[ok] = s[ok] * np.sqrt(np.pi / 2.0) * ((1.0 + q) * i0e(q / 2.0) + q * i1e(q / 2.0))
+    return out
+
+
+def expected_pair_separation(r0, s, kind: str):
+    """The expectation of Delta d for pairs of initial distances ``r0`` (P,)
+    whose relative displacement is isotropic Gaussian with per-component
+    standard deviation ``s`` (T,) (as from :func:`gaussian_displacements`,
+    s = sqrt(2) sigma t^b):
+
+    * 'vector': E|u| = s sqrt(pi/2), exactly proportional to t^b;
+    * 'mean': <rice_mean(r0, s)>_pairs, which starts at <r0> and tends to
+      s sqrt(pi/2) (1 + <r0^2>/(4 s^2) + ...), so its log-log slope is
+      b (1 - r0^2 / (2 s^2) + ...) at late times and ~0 early;
+    * 'mean-change': 'mean' - <r0>, which grows as <1/r0> s^2 / 2 ~ t^(2b)
+      early and tends to the 'vector' law late.
+    """
+    r0 = np.asarray(r0, dtype=np.float64)
+    s = np.asarray(s, dtype=np.float64)
+    if kind == "vector":
+        return s * np.sqrt(np.pi / 2.0)
+    mean = rice_mean(r0[None, :], s[:, None]).mean(axis=1)
+    if kind in ("mean", "absolute"):
+        return mean
+    if kind in ("mean-change", "distance"):
+        return mean - r0.mean()
+    raise ValueError(f"unknown kind {kind!r}")
+
+
+# --------------------------------------------------------------------------
+# random walk plus drift: excess path length against the frame interval
+# --------------------------------------------------------------------------
+def random_walk_drift(n: int, n_steps: int, dt: float, drift: float, diffusivity: float,
+                      seed: int = 0, origin=None):
+    """Grains falling at ``drift`` [m/s] (downwards) with a Brownian motion of
+    ``diffusivity`` D [m^2/s] on top, sampled every ``dt``.
+
+    Returns (times (n_steps + 1,), positions (T, n, 2)).  Sampled every
+    tau = k dt, each step is (0, -drift tau) plus a 2-D normal vector of
+    per-component variance 2 D tau, whatever k: the expected excess path
+    length is known for every interval (:func:`expected_excess_path`)."""
+    rng = np.random.default_rng(seed)
+    t = dt * np.arange(n_steps + 1)
+    steps = rng.normal(0.0, np.sqrt(2.0 * diffusivity * dt), (n_steps, n, 2))
+    steps[..., 1] -= drift * dt
+    p0 = np.zeros((n, 2)) if origin is None else np.broadcast_to(np.asarray(origin, dtype=np.float64), (n, 2))
+    pos = np.concatenate([p0[None], p0[None] + np.cumsum(steps, axis=0)])
+    return t, pos
+
+
+def expected_excess_path(t, interval: float, drift: float, diffusivity: float, n: Optional[int] = None):
+    """Expected eq. 6.2 excess path at times t (multiples of ``interval``)
+    for :func:`random_walk_drift` sampled every ``interval`` = tau:
+
+        r(t) = (t / tau) E|step| - E|r_c(t) - r_c(0)|,
+        E|step| = rice_mean(drift tau, sqrt(2 D tau)),
+        E|r_c(t) - r_c(0)| = rice_mean(drift t, sqrt(2 D t / n))   (n grains; drift t if n is None).
+
+    Fine sampling (drift tau << sqrt(D tau)): E|step| / tau -> sqrt(pi D / tau),
+    the excess grows as tau^(-1/2) (a Brownian path has no length);
+    coarse sampling: E|step| ~ drift tau + D / drift, r ~ t D / (drift tau)."""
+    t = np.asarray(t, dtype=np.float64)
+    step = rice_mean(drift * interval, np.sqrt(2.0 * diffusivity * interval))
+    com = drift * t if n is None else rice_mean(drift * t, np.sqrt(2.0 * diffusivity * t / n))
+    return t / interval * step - com
+
+
+#: standard deviation of the cusp profile of :func:`layered_packing` per unit amplitude
+CUSP_STD = float(np.sqrt(0.5 - 4.0 / np.pi ** 2))
+
+
+# --------------------------------------------------------------------------
+# settled patterns (thesis fig. 5.2) and velocity fields with fingers (fig. 6.1)
+# --------------------------------------------------------------------------
+def layered_packing(pattern: str, n_layers: int = 8, cell_width: float = 0.0125, cell_height: float = 0.02,
+                    diameter: float = 140e-6, amplitude: float = 0.0, wavelength: Optional[float] = None,
+                    seed: int = 0, **packing_kw):
+    """A packing with layer tags in one of three patterns:
+
+    * 'flat': horizontal layers of equal thickness;
+    * 'cusped': the layer boundaries displaced by the cusp profile
+      h(x) = amplitude (|sin(pi x / wavelength)| - 2/pi) (cusps pointing
+      down at x = 0, wavelength, ...; default wavelength cell_width / 2):
+      zero mean over whole periods, standard deviation
+      amplitude sqrt(1/2 - 4/pi^2) = 0.3078 amplitude (CUSP_STD);
+    * 'mixed': the same number of grains per layer, tags shuffled.
+
+    Returns (position, radius, layer, tracer, info) with info the layer
+    thickness and the boundary heights of the flat pattern."""
+    pos, rad, _, tracer = packing(cell_width, cell_height, diameter, bottom=0.0, seed=seed, **packing_kw)
+    y0, y1 = pos[:, 1].min(), pos[:, 1].max()
+    thick = (y1 - y0) / n_layers
+    if pattern not in ("flat", "cusped", "mixed"):
+        raise ValueError("pattern must be flat, cusped or mixed")
+    lam = 0.5 * cell_width if wavelength is None else wavelength
+    h = np.zeros(pos.shape[0])
+    if pattern == "cusped":
+        h = amplitude * (np.abs(np.sin(np.pi * pos[:, 0] / lam)) - 2.0 / np.pi)
+    layer = np.clip(np.floor((pos[:, 1] - h - y0) / thick), 0, n_layers - 1).astype(np.int64)
+    if pattern == "mixed":
+        layer = np.clip(np.floor((pos[:, 1] - y0) / thick), 0, n_layers - 1).astype(np.int64)
+        layer = np.random.default_rng(seed + 1).permutation(layer)
+    info = dict(thickness=thick, bottom=y0, top=y1, boundaries=y0 + thick * np.arange(1, n_layers),
+                wavelength=lam, amplitude=amplitude if pattern == "cusped" else 0.0)
+    return pos, rad, layer, tracer, info
+
+
+def velocity_stripes(nx: int, ny: int, wavelength: float, h: float, amplitude: float = 1.0,
+                     noise: float = 0.0, phase: float = 0.0, seed: int = 0):
+    """A grid velocity field of falling fingers between rising bubbles:
+    u_y(x, y) = amplitude cos(2 pi x / wavelength + phase) + noise,
+    u_x = noise, on an (ny, nx) grid of spacing h.  C_y of eq. 6.1 then
+    shows vertical lines of spacing ``wavelength``.  Returns (ux, uy)."""
+    rng = np.random.default_rng(seed)
+    x = (np.arange(nx) + 0.5) * h
+    uy = amplitude * np.cos(2.0 * np.pi * x / wavelength + phase)[None, :] * np.ones((ny, 1))
+    uy = uy + noise * rng.normal(size=(ny, nx))
+    ux = noise * rng.normal(size=(ny, nx))
+    return ux, uy
