@@ -1,4 +1,4 @@
-"""Mixing measures of thesis section 6.2.
+"""Mixing measures of thesis section 6.2 (figs 6.4 and 6.5).
 
 Excess path length (eq. 6.2) of the N lowest grains at t = 0:
 
@@ -7,43 +7,182 @@ Excess path length (eq. 6.2) of the N lowest grains at t = 0:
 with r_c the centre of mass of those N grains (mass-weighted, grain mass
 proportional to radius^2 in the 2-D model; ``weighted=False`` gives the
 plain mean) and Delta r_c(t) = |r_c(t) - r_c(0)|.  The path length is the
-sum over the *output* frames, so it depends on the output interval
-(a coarse interval under-estimates wiggly paths).
+sum over the frames used, so it depends on the frame interval: a coarse
+interval cuts the corners of wiggly paths.  ``frame_interval`` subsamples
+the frames (:func:`subsample_frames`); :func:`excess_path_vs_interval`
+gives r(Delta r_c) for several intervals.
 
-Pair separation: among the M lowest grains at t = 0, the pairs closer
-than ``max_sep`` (default 2 mean diameters) at t = 0;
+Pair separation: among the M lowest grains at t = 0, the pairs closer than
+``max_sep`` (default 2 mean diameters) at t = 0.  Three readings of the
+thesis' Delta d (``docs/thesis.md``, "Pair separation: which Delta d"):
 
-    Delta d(t) = < |(r_i - r_j)(t) - (r_i - r_j)(0)| >_pairs   (kind='vector', default)
+    kind='mean'         Delta d(t) = < |r_ij(t)| >                  (default: the thesis')
+    kind='vector'       Delta d(t) = < |r_ij(t) - r_ij(0)| >
+    kind='mean-change'  Delta d(t) = < |r_ij(t)| > - < |r_ij(0)| >
 
-the mean change of the pair vector, which grows as t^(1/2) for diffusive,
-t for ballistic and t^(3/2) for Richardson separation.  The thesis calls
-Delta d "the average relative distance of particle pairs"; the other
-readings are ``kind='distance'`` (<|r_ij(t)|> - <|r_ij(0)|>) and
-``kind='absolute'`` (<|r_ij(t)|>).  The series is cut before the first
-frame where any grain of the M set is within ``stop`` (default 10 mean
-diameters) of the bottom wall.
+with r_ij = r_i - r_j and <.> the mean over the pairs.  ('absolute' and
+'distance', the names of an earlier version, are accepted for 'mean' and
+'mean-change'.)  :func:`pair_separation` returns all three.  The series is
+cut before the first frame in which any grain of the M set is within
+``stop`` (default 10 mean diameters) of the bottom wall.
 
-Power law: Delta d = a t^b fitted by least squares of log Delta d on
-log t; the standard error of b from the residuals,
-se_b = sqrt(sum res^2 / (n - 2) / sum (log t - <log t>)^2).
+Power law: Delta d = a t^b fitted by least squares of log Delta d on log t
+(:func:`fit_power_law`); a continuous two-segment fit for a crossover
+(:func:`fit_broken_power_law`); a spatial block bootstrap over the pairs
+(:func:`bootstrap_exponent`); the spread over seeds (:func:`seed_spread`).
+
+Counts: the thesis' 8000 and 600 grains are counts in a cell of 180 000
+grains; :func:`scaled_count` turns them into the same fraction of a smaller
+cell (or takes an absolute count and says when it is capped).
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Sequence, Union
 
 import numpy as np
 
 from .io import Series
 
 __all__ = [
+    "THESIS_GRAINS",
+    "THESIS_N_EXCESS",
+    "THESIS_M_PAIRS",
+    "THESIS_LAYER_PER_M",
+    "PAIR_KINDS",
+    "CountChoice",
+    "scaled_count",
     "lowest",
+    "subsample_frames",
     "excess_path_length",
+    "excess_path_vs_interval",
     "pair_separation",
+    "time_origin",
+    "local_slope",
     "fit_power_law",
+    "fit_broken_power_law",
+    "bootstrap_exponent",
+    "seed_spread",
+    "viscosity_from_options",
+    "layer_thickness",
+    "layer_mixing_entropy",
+    "interface_heights",
+    "interface_roughness",
     "PowerLawFit",
+    "BrokenPowerLawFit",
 ]
+
+#: grains in the thesis' simulations (5 cm x 8 cm cell, 140 um, chapter 3)
+THESIS_GRAINS = 180000
+#: grains of the excess path length (thesis fig. 6.4, eq. 6.2)
+THESIS_N_EXCESS = 8000
+#: grains of the pair separation, "the first two particle layers" (fig. 6.5)
+THESIS_M_PAIRS = 600
+
+#: canonical pair-separation kinds; aliases of an earlier version
+PAIR_KINDS = ("mean", "vector", "mean-change")
+_KIND_ALIASES = {"absolute": "mean", "distance": "mean-change"}
+
+
+def _kind(kind: str) -> str:
+    k = _KIND_ALIASES.get(kind, kind)
+    if k not in PAIR_KINDS:
+        raise ValueError(f"kind must be one of {', '.join(PAIR_KINDS)} (or absolute, distance), not {kind!r}")
+    return k
+
+
+# --------------------------------------------------------------------------
+# grain counts
+# --------------------------------------------------------------------------
+@dataclass
+class CountChoice:
+    """A grain count chosen for a cell of ``total`` grains."""
+
+    count: int
+    requested: str
+    total: int
+    rule: str  # 'fraction' | 'layers' | 'absolute' | 'capped'
+
+    def describe(self, what: str) -> str:
+        pct = 100.0 * self.count / self.total if self.total else 0.0
+        if self.rule == "fraction":
+            return f"{what}: {self.count} of {self.total} grains ({pct:.3g} %, {self.requested})"
+        if self.rule == "layers":
+            return (f"{what}: {self.count} of {self.total} grains ({pct:.3g} %, {self.requested} of "
+                    f"{THESIS_LAYER_PER_M * 0.01:.0f} grains per cm of width)")
+        if self.rule == "capped":
+            return (f"{what}: {self.requested} requested but the cell holds only {self.total} grains: "
+                    f"using all {self.count}")
+        return f"{what}: {self.count} of {self.total} grains ({pct:.3g} %, absolute count)"
+
+    def as_dict(self):
+        return dict(count=self.count, requested=self.requested, total=self.total, rule=self.rule)
+
+
+#: grains in one "particle layer" per metre of cell width: the thesis' 600
+#: grains are "the first two particle layers" of its 5 cm cell
+THESIS_LAYER_PER_M = THESIS_M_PAIRS / 2 / 0.05
+
+
+def scaled_count(spec: Union[None, int, float, str], total: int, thesis_count: int,
+                 thesis_total: int = THESIS_GRAINS, cell_width: Optional[float] = None) -> CountChoice:
+    """The number of grains to use in a cell of ``total`` grains.
+
+    ``spec``:
+      * None or 'auto': the thesis' fraction, thesis_count / thesis_total
+        (8000 of 180 000 = 4.44 %, 600 of 180 000 = 0.333 %) of ``total``,
+        at least 2;
+      * 'P%' (e.g. '4.44%'): that percentage of ``total``;
+      * 'Llayers' (e.g. '2layers'): L of the thesis' particle layers
+        across ``cell_width`` (600 grains = 2 layers of the 5 cm cell, so
+        300 grains per layer per 5 cm: 2 layers of a 1 cm cell = 120);
+      * an integer (or a digit string): that absolute count; capped at
+        ``total``, and then the rule is 'capped' so callers can say so.
+    """
+    total = int(total)
+    if total < 1:
+        raise ValueError("the cell holds no grain")
+    if isinstance(spec, str) and spec.strip().lower().endswith("layers"):
+        if cell_width is None:
+            raise ValueError("a count in layers needs the cell width")
+        try:
+            nl = float(spec.strip()[:-6])
+        except ValueError:
+            raise ValueError(f"bad grain count {spec!r}: expected N, P%, Llayers or auto") from None
+        if nl <= 0:
+            raise ValueError(f"bad grain count {spec!r}: the number of layers must be positive")
+        c = int(round(nl * THESIS_LAYER_PER_M * cell_width))
+        rule = "capped" if c > total else "layers"
+        return CountChoice(max(2, min(c, total)), spec.strip(), total, rule)
+    if spec is None or (isinstance(spec, str) and spec.strip().lower() == "auto"):
+        frac = thesis_count / thesis_total
+        c = int(round(frac * total))
+        return CountChoice(max(2, min(c, total)), f"{thesis_count}/{thesis_total} of the cell", total, "fraction")
+    if isinstance(spec, str):
+        s = spec.strip()
+        if s.endswith("%"):
+            try:
+                p = float(s[:-1])
+            except ValueError:
+                raise ValueError(f"bad grain count {spec!r}: expected N, P% or auto") from None
+            if not 0 < p <= 100:
+                raise ValueError(f"bad grain count {spec!r}: the percentage must be in (0, 100]")
+            c = int(round(p / 100.0 * total))
+            return CountChoice(max(2, min(c, total)), s, total, "fraction")
+        try:
+            spec = int(s)
+        except ValueError:
+            raise ValueError(f"bad grain count {spec!r}: expected N, P% or auto") from None
+    if isinstance(spec, float) and not float(spec).is_integer():
+        raise ValueError(f"bad grain count {spec!r}: an absolute count must be an integer")
+    n = int(spec)
+    if n < 2:
+        raise ValueError(f"bad grain count {spec!r}: need at least 2 grains")
+    if n > total:
+        return CountChoice(total, str(n), total, "capped")
+    return CountChoice(n, str(n), total, "absolute")
 
 
 def lowest(position0: np.ndarray, n: int) -> np.ndarray:
@@ -61,19 +200,50 @@ def _times_positions(series_or_times, positions=None):
     return np.asarray(series_or_times, dtype=np.float64), np.asarray(positions, dtype=np.float64)
 
 
-def excess_path_length(series, positions=None, n: int = 8000, radius=None, weighted: bool = True):
+# --------------------------------------------------------------------------
+# excess path length, eq. 6.2
+# --------------------------------------------------------------------------
+def subsample_frames(times, interval: Optional[float]) -> np.ndarray:
+    """Indices of the frames spaced by ``interval`` [s]: the first frame,
+    then for k = 1, 2, ... the frame nearest to t_0 + k interval (each
+    frame at most once, in order).  ``interval`` None or <= 0: all frames.
+
+    With equally spaced output at dt and interval = k dt this is every
+    k-th frame.  The interval must be at least the output interval
+    (a finer one cannot be made up); a ValueError says so."""
+    t = np.asarray(times, dtype=np.float64)
+    if interval is None or interval <= 0 or t.size < 2:
+        return np.arange(t.size)
+    dt_out = float(np.median(np.diff(t)))
+    if interval < dt_out * (1 - 1e-6):
+        raise ValueError(f"frame interval {interval:g} s is finer than the output interval {dt_out:g} s")
+    targets = t[0] + interval * np.arange(0, int(np.floor((t[-1] - t[0]) / interval + 1e-9)) + 1)
+    out = []  # the nearest frame to each target, each frame once
+    for tg in targets:
+        j = int(np.argmin(np.abs(t - tg)))
+        if not out or j > out[-1]:
+            out.append(j)
+    return np.asarray(out, dtype=np.int64)
+
+
+def excess_path_length(series, positions=None, n: int = 8000, radius=None, weighted: bool = True,
+                       frame_interval: Optional[float] = None):
     """Eq. 6.2.
 
     ``series``: a :class:`gritpy.io.Series` (or times (T,) with
-    ``positions`` (T, N, 2)).  Returns dict with t (T,), excess r(t) (T,),
-    path (mean path length), drop (|r_c(t) - r_c(0)|), com (T, 2), and the
-    indices of the grains used.
+    ``positions`` (T, N, 2)).  ``frame_interval`` [s]: sum the path over
+    frames this far apart (:func:`subsample_frames`; default all frames).
+    Returns dict with t, excess r(t), path (mean path length), drop
+    (|r_c(t) - r_c(0)|), com (T', 2), frames (indices used), the grain
+    indices used and the interval.
     """
     t, pos = _times_positions(series, positions)
     if radius is None and isinstance(series, Series):
         radius = series.radius
+    frames = subsample_frames(t, frame_interval)
+    t = t[frames]
     sel = lowest(pos[0], n)
-    p = pos[:, sel, :]
+    p = pos[frames][:, sel, :]
     step = np.linalg.norm(np.diff(p, axis=0), axis=2)  # (T-1, n)
     path = np.concatenate([[0.0], np.cumsum(step.mean(axis=1))])
     if weighted and radius is not None:
@@ -82,19 +252,96 @@ def excess_path_length(series, positions=None, n: int = 8000, radius=None, weigh
         w = np.ones(sel.size)
     com = np.einsum("tnk,n->tk", p, w) / w.sum()
     drop = np.linalg.norm(com - com[0], axis=1)
-    return dict(t=t, excess=path - drop, path=path, drop=drop, com=com, grains=sel)
+    interval = float(np.median(np.diff(t))) if t.size > 1 else float("nan")
+    return dict(t=t, excess=path - drop, path=path, drop=drop, com=com, grains=sel, frames=frames,
+                interval=interval)
+
+
+def excess_path_vs_interval(series, intervals: Sequence[float], positions=None, n: int = 8000,
+                            radius=None, weighted: bool = True):
+    """r(Delta r_c) of eq. 6.2 for several frame intervals [s].
+
+    Returns a list of the :func:`excess_path_length` dicts, one per
+    interval (None or 0: every frame)."""
+    return [excess_path_length(series, positions, n=n, radius=radius, weighted=weighted, frame_interval=iv)
+            for iv in intervals]
+
+
+# --------------------------------------------------------------------------
+# pair separation
+# --------------------------------------------------------------------------
+def time_origin(times, positions=None, mode: Union[str, float] = "release", diameter: Optional[float] = None,
+                threshold: float = 0.1) -> float:
+    """The time counted as t = 0 of the pair separation.
+
+    * 'release' (default): t = 0 of the simulation, when the layer is let go
+      (grit's time is 0 at release; the thesis' two lowest layers "start
+      moving instantaneously");
+    * 'first-frame': the time of the first frame;
+    * 'motion': the time at which the mean displacement of the grains
+      reaches ``threshold`` mean diameters, linearly interpolated between
+      frames (an experiment's choice when the release is not seen);
+    * a number: that time [s].
+    """
+    t = np.asarray(times, dtype=np.float64)
+    if isinstance(mode, (int, float)) and not isinstance(mode, bool):
+        return float(mode)
+    if mode == "release":
+        return 0.0
+    if mode == "first-frame":
+        return float(t[0])
+    if mode == "motion":
+        if positions is None or diameter is None:
+            raise ValueError("time origin 'motion' needs positions and the grain diameter")
+        p = np.asarray(positions, dtype=np.float64)
+        disp = np.linalg.norm(p - p[0], axis=2).mean(axis=1) / diameter
+        above = np.flatnonzero(disp >= threshold)
+        if above.size == 0:
+            raise ValueError(f"the grains never move {threshold} diameters")
+        j = int(above[0])
+        if j == 0:
+            return float(t[0])
+        f = (threshold - disp[j - 1]) / (disp[j] - disp[j - 1])
+        return float(t[j - 1] + f * (t[j] - t[j - 1]))
+    raise ValueError(f"time origin must be release, first-frame, motion or a number, not {mode!r}")
+
+
+def _pairs_dd(rij, kind):
+    """Delta d of every kind for pair vectors rij (T, P, 2); per-pair
+    contributions (T, P) so that subsets of pairs can be averaged."""
+    dist = np.linalg.norm(rij, axis=2)
+    if kind == "mean":
+        return dist
+    if kind == "vector":
+        return np.linalg.norm(rij - rij[0], axis=2)
+    return dist - dist[0]  # 'mean-change': the mean over pairs of this is <|r|> - <|r0|>
+
+
+def _close_pairs(p0, max_sep):
+    """Index pairs (i < j) of the points closer than max_sep, sorted."""
+    from scipy.spatial import cKDTree
+
+    pr = cKDTree(p0).query_pairs(max_sep * (1 - 1e-15), output_type="ndarray")
+    pr = pr[np.linalg.norm(p0[pr[:, 0]] - p0[pr[:, 1]], axis=1) < max_sep] if pr.size else pr.reshape(0, 2)
+    pr = np.sort(pr, axis=1)
+    pr = pr[np.lexsort((pr[:, 1], pr[:, 0]))]
+    return pr[:, 0].astype(np.int64), pr[:, 1].astype(np.int64)
 
 
 def pair_separation(series, positions=None, m: int = 600, max_sep: Optional[float] = None,
                     stop: Optional[float] = None, diameter: Optional[float] = None,
-                    kind: str = "vector"):
+                    kind: str = "mean"):
     """Pair separation Delta d(t) (see module doc).
 
     ``max_sep`` and ``stop`` default to 2 and 10 mean diameters (the
     ``diameter`` argument or the series' grain_diameter).  Returns dict with
-    t, dd (Delta d), n_pairs, pairs (P, 2), n_frames_used and stop_time (the
-    time of the first frame excluded, None if none was).
+    t (the frame times, not shifted), dd (Delta d of ``kind``), dd_mean,
+    dd_vector, dd_change (all three readings), r0_mean (<|r_ij(0)|>),
+    n_pairs, pairs (P, 2), x0 (pair midpoints' x at t = 0), n_grains (M
+    used), n_frames_used and stop_time (the time of the first frame
+    excluded, None if none was), kind.
     """
+    kind = _kind(kind)
     t, pos = _times_positions(series, positions)
     if diameter is None:
         if not isinstance(series, Series):
@@ -104,10 +351,7 @@ def pair_separation(series, positions=None, m: int = 600, max_sep: Optional[floa
     stop = 10.0 * diameter if stop is None else stop
     sel = lowest(pos[0], m)
     p = pos[:, sel, :]
-    # pairs closer than max_sep at t = 0 (m <= a few thousand: dense is fine)
-    d0 = p[0, :, None, :] - p[0, None, :, :]
-    dist0 = np.linalg.norm(d0, axis=2)
-    ii, jj = np.nonzero(np.triu(dist0 < max_sep, k=1))
+    ii, jj = _close_pairs(p[0], max_sep)
     if ii.size == 0:
         raise ValueError("no pair closer than max_sep at t = 0")
     # stop before the first frame where a grain of the set is near the bottom
@@ -116,17 +360,27 @@ def pair_separation(series, positions=None, m: int = 600, max_sep: Optional[floa
         raise ValueError("a grain of the set starts within the stop distance of the bottom")
     nt = int(np.argmax(near)) if near.any() else p.shape[0]
     rij = p[:nt, ii, :] - p[:nt, jj, :]
-    if kind == "vector":
-        dd = np.linalg.norm(rij - rij[0], axis=2).mean(axis=1)
-    elif kind == "distance":
-        dist = np.linalg.norm(rij, axis=2)
-        dd = dist.mean(axis=1) - dist[0].mean()
-    elif kind == "absolute":
-        dd = np.linalg.norm(rij, axis=2).mean(axis=1)
-    else:
-        raise ValueError("kind must be 'vector', 'distance' or 'absolute'")
-    return dict(t=t[:nt], dd=dd, n_pairs=int(ii.size), pairs=np.column_stack([sel[ii], sel[jj]]),
-                n_frames_used=nt, stop_time=float(t[nt]) if nt < t.size else None)
+    per = {k: _pairs_dd(rij, k) for k in PAIR_KINDS}
+    out = dict(t=t[:nt], kind=kind, n_pairs=int(ii.size), pairs=np.column_stack([sel[ii], sel[jj]]),
+               x0=0.5 * (p[0, ii, 0] + p[0, jj, 0]), n_grains=int(sel.size), n_frames_used=nt,
+               stop_time=float(t[nt]) if nt < t.size else None,
+               r0_mean=float(np.linalg.norm(rij[0], axis=1).mean()),
+               dd_mean=per["mean"].mean(axis=1), dd_vector=per["vector"].mean(axis=1),
+               dd_change=per["mean-change"].mean(axis=1), per_pair=per)
+    out["dd"] = {"mean": out["dd_mean"], "vector": out["dd_vector"], "mean-change": out["dd_change"]}[kind]
+    return out
+
+
+def local_slope(t, y):
+    """d ln y / d ln t at the points (centred differences in log t, one-sided
+    at the ends; NaN where t <= 0 or y <= 0)."""
+    t = np.asarray(t, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    out = np.full(t.shape, np.nan)
+    ok = (t > 0) & (y > 0)
+    if ok.sum() >= 2:
+        out[ok] = np.gradient(np.log(y[ok]), np.log(t[ok]))
+    return out
 
 
 @dataclass
@@ -150,21 +404,33 @@ class PowerLawFit:
                     tmin=self.tmin, tmax=self.tmax, residual_std=self.residual_std)
 
 
-def fit_power_law(t, y, tmin: Optional[float] = None, tmax: Optional[float] = None) -> PowerLawFit:
-    """Least-squares fit of log y = log a + b log t over tmin <= t <= tmax
-    (points with t <= 0 or y <= 0 are skipped).  Needs >= 3 points."""
+def _window(t, y, tmin, tmax):
     t = np.asarray(t, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
     ok = (t > 0) & (y > 0) & np.isfinite(t) & np.isfinite(y)
     if tmin is not None:
-        ok &= t >= tmin
+        ok &= t >= tmin * (1 - 1e-12)
     if tmax is not None:
-        ok &= t <= tmax
-    n = int(ok.sum())
+        ok &= t <= tmax * (1 + 1e-12)
+    return t[ok], y[ok]
+
+
+def fit_power_law(t, y, tmin: Optional[float] = None, tmax: Optional[float] = None) -> PowerLawFit:
+    """Least-squares fit of log y = log a + b log t over tmin <= t <= tmax
+    (points with t <= 0 or y <= 0 are skipped).  Needs >= 3 points.
+
+    ``se_b`` is the usual standard error from the residuals,
+    sqrt(sum res^2 / (n - 2) / sum (log t - <log t>)^2).  It assumes
+    independent residuals; the residuals of a smooth Delta d(t) curve are
+    correlated, so for real runs the spread over seeds
+    (:func:`seed_spread`) or over pair blocks (:func:`bootstrap_exponent`)
+    is the uncertainty to quote."""
+    tt, yy = _window(t, y, tmin, tmax)
+    n = int(tt.size)
     if n < 3:
         raise ValueError(f"power-law fit needs at least 3 points with t, y > 0 in the window, has {n}")
-    x = np.log(t[ok])
-    z = np.log(y[ok])
+    x = np.log(tt)
+    z = np.log(yy)
     xm = x.mean()
     sxx = np.sum((x - xm) ** 2)
     b = np.sum((x - xm) * (z - z.mean())) / sxx
@@ -174,4 +440,291 @@ def fit_power_law(t, y, tmin: Optional[float] = None, tmax: Optional[float] = No
     se_b = np.sqrt(s2 / sxx)
     se_la = np.sqrt(s2 * (1.0 / n + xm ** 2 / sxx))
     return PowerLawFit(a=float(np.exp(la)), b=float(b), se_b=float(se_b), se_log_a=float(se_la), n=n,
-                       tmin=float(t[ok].min()), tmax=float(t[ok].max()), residual_std=float(np.sqrt(s2)))
+                       tmin=float(tt.min()), tmax=float(tt.max()), residual_std=float(np.sqrt(s2)))
+
+
+@dataclass
+class BrokenPowerLawFit:
+    """Continuous two-segment power law: a t^b1 below t_c, a t_c^(b1-b2) t^b2 above."""
+
+    a: float
+    b1: float
+    b2: float
+    t_c: float
+    se_b1: float
+    se_b2: float
+    n: int
+    n1: int
+    n2: int
+    tmin: float
+    tmax: float
+    residual_std: float
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=np.float64)
+        return np.where(t < self.t_c, self.a * t ** self.b1,
+                        self.a * self.t_c ** (self.b1 - self.b2) * t ** self.b2)
+
+    def as_dict(self):
+        return dict(a=self.a, b1=self.b1, b2=self.b2, t_c=self.t_c, se_b1=self.se_b1, se_b2=self.se_b2,
+                    n=self.n, n1=self.n1, n2=self.n2, tmin=self.tmin, tmax=self.tmax,
+                    residual_std=self.residual_std)
+
+
+def fit_broken_power_law(t, y, tmin: Optional[float] = None, tmax: Optional[float] = None,
+                         min_points: int = 3, n_grid: int = 200) -> BrokenPowerLawFit:
+    """Fit log y = log a + b1 x + (b2 - b1) max(0, x - x_c), x = log t:
+    a continuous log-log line with one break at t_c = exp(x_c).
+
+    For each trial x_c on a grid of ``n_grid`` values between the data
+    points (each side keeping >= ``min_points`` points) the model is linear,
+    so it is solved by least squares; the x_c of the smallest residual
+    wins.  se_b1, se_b2 are the residual standard errors at that x_c (the
+    break held fixed), with the caveat of :func:`fit_power_law`."""
+    tt, yy = _window(t, y, tmin, tmax)
+    n = tt.size
+    if n < 2 * min_points + 1:
+        raise ValueError(f"broken power-law fit needs at least {2 * min_points + 1} points, has {n}")
+    order = np.argsort(tt)
+    x = np.log(tt[order])
+    z = np.log(yy[order])
+    lo, hi = x[min_points - 1], x[n - min_points]
+    best = None
+    for xc in np.linspace(lo, hi, n_grid):
+        A = np.column_stack([np.ones(n), x, np.maximum(0.0, x - xc)])
+        coef, *_ = np.linalg.lstsq(A, z, rcond=None)
+        rss = float(np.sum((z - A @ coef) ** 2))
+        if best is None or rss < best[0]:
+            best = (rss, xc, coef, A)
+    rss, xc, coef, A = best
+    s2 = rss / max(n - 4, 1)  # 4 parameters: a, b1, b2, x_c
+    cov = s2 * np.linalg.inv(A.T @ A)
+    # b2 = coef[1] + coef[2]
+    se_b1 = float(np.sqrt(cov[1, 1]))
+    se_b2 = float(np.sqrt(cov[1, 1] + cov[2, 2] + 2 * cov[1, 2]))
+    n1 = int(np.sum(x < xc))
+    return BrokenPowerLawFit(a=float(np.exp(coef[0])), b1=float(coef[1]), b2=float(coef[1] + coef[2]),
+                             t_c=float(np.exp(xc)), se_b1=se_b1, se_b2=se_b2, n=int(n), n1=n1, n2=int(n - n1),
+                             tmin=float(tt.min()), tmax=float(tt.max()), residual_std=float(np.sqrt(s2)))
+
+
+def bootstrap_exponent(ps: dict, t, kind: Optional[str] = None, tmin: Optional[float] = None,
+                       tmax: Optional[float] = None, blocks: int = 8, n_boot: int = 200, seed: int = 0) -> dict:
+    """Spread of the fitted exponent over the pairs: a spatial block bootstrap.
+
+    The pairs of :func:`pair_separation` result ``ps`` are split into
+    ``blocks`` vertical strips by their x at t = 0 (pairs in one strip see
+    the same finger, so they are not independent; strips of the cell width
+    / blocks are treated as independent).  Strips are drawn with
+    replacement ``n_boot`` times, Delta d is averaged over the drawn pairs
+    and fitted over [tmin, tmax] on the times ``t`` (already shifted to the
+    chosen origin).  Returns b (the fit on all pairs), se (the bootstrap
+    standard deviation), the 2.5/97.5 % quantiles, and n_boot."""
+    kind = _kind(kind or ps["kind"])
+    per = ps["per_pair"][kind]
+    x0 = ps["x0"]
+    edges = np.quantile(x0, np.linspace(0, 1, blocks + 1))
+    blk = np.clip(np.searchsorted(edges, x0, side="right") - 1, 0, blocks - 1)
+    members = [np.flatnonzero(blk == k) for k in range(blocks)]
+    members = [m for m in members if m.size]
+    sums = np.stack([per[:, m].sum(axis=1) for m in members], axis=1)  # (T, B)
+    counts = np.array([m.size for m in members], dtype=np.float64)
+    full = fit_power_law(t, sums.sum(axis=1) / counts.sum(), tmin, tmax)
+    rng = np.random.default_rng(seed)
+    bs = []
+    for _ in range(int(n_boot)):
+        pick = rng.integers(0, len(members), len(members))
+        dd = sums[:, pick].sum(axis=1) / counts[pick].sum()
+        try:
+            bs.append(fit_power_law(t, dd, tmin, tmax).b)
+        except ValueError:
+            continue
+    bs = np.asarray(bs)
+    return dict(b=full.b, se=float(bs.std(ddof=1)) if bs.size > 1 else float("nan"),
+                q025=float(np.quantile(bs, 0.025)) if bs.size else float("nan"),
+                q975=float(np.quantile(bs, 0.975)) if bs.size else float("nan"),
+                n_boot=int(bs.size), blocks=len(members))
+
+
+def seed_spread(values: Sequence[float]) -> dict:
+    """Mean, sample standard deviation and standard error of the mean of
+    an exponent measured on several seeds (>= 2 for a spread)."""
+    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=np.float64)
+    if v.size == 0:
+        return dict(n=0, mean=float("nan"), std=float("nan"), sem=float("nan"), values=[])
+    std = float(v.std(ddof=1)) if v.size > 1 else float("nan")
+    return dict(n=int(v.size), mean=float(v.mean()), std=std,
+                sem=std / np.sqrt(v.size) if v.size > 1 else float("nan"), values=v.tolist())
+
+
+_OPT_RE = re.compile(r"(?:^|\s)-fluid_viscosity\s+(\S+)")
+
+
+def viscosity_from_options(options: Optional[str]) -> Optional[float]:
+    """-fluid_viscosity [Pa s] from a snapshot's options string (None if absent)."""
+    if not options:
+        return None
+    m = _OPT_RE.findall(options)
+    if not m:
+        return None
+    try:
+        return float(m[-1])
+    except ValueError:
+        return None
+
+
+# --------------------------------------------------------------------------
+# mixing of the layers in a settled pattern (thesis fig. 5.2)
+# --------------------------------------------------------------------------
+def layer_thickness(position, layer) -> float:
+    """Mean thickness of the colour layers: the height spanned by the
+    grains over the number of layers (the layers of grit's -init_layers
+    and of the thesis' experiments are equally thick at t = 0)."""
+    y = np.asarray(position)[:, 1]
+    k = np.unique(np.asarray(layer)).size
+    return float((y.max() - y.min()) / max(k, 1))
+
+
+def _cell_entropy(ix, iy, lab, nx, ny, n_lab):
+    """Per-cell plug-in entropy (nats) of the layer composition and counts."""
+    cell = iy * nx + ix
+    counts = np.zeros((nx * ny, n_lab))
+    np.add.at(counts, (cell, lab), 1.0)
+    n = counts.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = counts / n[:, None]
+        h = -np.where(counts > 0, p * np.log(np.where(p > 0, p, 1.0)), 0.0).sum(axis=1)
+    return h, n
+
+
+def layer_mixing_entropy(position, layer, cell_width: float, cell_size: Optional[float] = None,
+                         cell_fraction: float = 0.25, seed: int = 0, n_shuffle: int = 4) -> dict:
+    """Inter-layer mixing index M of a packing from its layer tags.
+
+    The cell is covered with square boxes of side ``cell_size`` (default
+    ``cell_fraction`` x the mean layer thickness, :func:`layer_thickness`).
+    In each box the layer composition p_k gives the entropy
+    S = -sum p_k ln p_k; <S> is its grain-weighted mean over the boxes.
+    The same estimator is applied to the packing with its tags randomly
+    permuted (``n_shuffle`` permutations, fixed ``seed``): the fully mixed
+    reference at the same box occupancy, which cancels the small-sample
+    bias of the plug-in entropy.  M = <S> / <S>_shuffled:
+
+    * 0 for horizontal layers (only boxes cut by a layer boundary count);
+    * still small for layers deformed into cusps, because a smooth
+      deformation on scales above the box keeps every box single-layer;
+    * 1 for a packing whose tags are spatially random (complete mixing).
+
+    Returns M, the mean entropies, the box size, the number of boxes with
+    grains, the standard error of M from the box-to-box scatter
+    (sqrt(var_S / n_boxes) for each mean, combined), and the per-box map
+    (ny, nx) of S (NaN where empty)."""
+    pos = np.asarray(position, dtype=np.float64)
+    lab_raw = np.asarray(layer)
+    uniq, lab = np.unique(lab_raw, return_inverse=True)
+    if uniq.size < 2:
+        raise ValueError("layer mixing needs at least two layer tags")
+    c = cell_size if cell_size is not None else cell_fraction * layer_thickness(pos, lab_raw)
+    y0 = pos[:, 1].min()
+    nx = max(1, int(np.ceil(cell_width / c)))
+    ny = max(1, int(np.ceil((pos[:, 1].max() - y0) / c + 1e-12)))
+    ix = np.clip((pos[:, 0] / c).astype(np.int64), 0, nx - 1)
+    iy = np.clip(((pos[:, 1] - y0) / c).astype(np.int64), 0, ny - 1)
+    h, n = _cell_entropy(ix, iy, lab, nx, ny, uniq.size)
+    occ = n > 0
+    w = n[occ] / n[occ].sum()
+    s_data = float(np.sum(w * h[occ]))
+    var_data = float(np.sum(w * (h[occ] - s_data) ** 2))
+    rng = np.random.default_rng(seed)
+    s_sh, var_sh = [], []
+    for _ in range(max(1, int(n_shuffle))):
+        hs, _ = _cell_entropy(ix, iy, rng.permutation(lab), nx, ny, uniq.size)
+        m = float(np.sum(w * hs[occ]))
+        s_sh.append(m)
+        var_sh.append(float(np.sum(w * (hs[occ] - m) ** 2)))
+    s_ref = float(np.mean(s_sh))
+    nb = int(occ.sum())
+    M = s_data / s_ref if s_ref > 0 else float("nan")
+    # standard errors of the two weighted means (boxes as independent samples)
+    se_data = np.sqrt(var_data / nb)
+    se_ref = np.sqrt(np.mean(var_sh) / nb / len(s_sh))
+    se_M = M * np.sqrt((se_data / s_data) ** 2 + (se_ref / s_ref) ** 2) if s_data > 0 else se_ref / s_ref
+    smap = np.full(nx * ny, np.nan)
+    smap[occ] = h[occ]
+    return dict(M=float(M), se_M=float(se_M), S_mean=s_data, S_shuffled=s_ref, S_max=float(np.log(uniq.size)),
+                cell_size=float(c), n_boxes=nb, n_layers=int(uniq.size), entropy_map=smap.reshape(ny, nx),
+                origin_y=float(y0))
+
+
+def interface_heights(position, layer, cell_width: float, column_width: float):
+    """Heights h_k(x) of the boundaries between the colour layers.
+
+    Layers are ordered by their mean height.  In each column of width
+    ``column_width`` and for each boundary k (between the k+1 lowest layers
+    and the rest), with n_k the column's grains of the k+1 lowest layers,
+    h_k is half-way between the n_k-th and the (n_k+1)-th grain from the
+    bottom: the height that would separate them if they were sorted.  The
+    grains on the wrong side of h_k measure the mixing across the boundary.
+
+    Returns dict with x (column centres), h (K-1, ncol; NaN where a column
+    has no grain on one side), order (layer tags bottom to top) and
+    ``sorting_index``: the number of upper-group grains among the n_k
+    lowest of a column, summed over columns and boundaries, over its
+    expectation for randomly placed tags, sum n_k (n - n_k) / n
+    (hypergeometric mean).  It is 0 when every column is sorted by layer,
+    whatever the shape of the boundaries (flat or cusped, as long as they
+    do not fold over within a column), and 1 for random tags."""
+    pos = np.asarray(position, dtype=np.float64)
+    layer = np.asarray(layer)
+    tags = np.unique(layer)
+    means = np.array([pos[layer == t, 1].mean() for t in tags])
+    order = tags[np.argsort(means)]
+    rank = np.empty(layer.shape, dtype=np.int64)
+    for r, t in enumerate(order):
+        rank[layer == t] = r
+    ncol = max(1, int(round(cell_width / column_width)))
+    w = cell_width / ncol
+    col = np.clip((pos[:, 0] / w).astype(np.int64), 0, ncol - 1)
+    K = tags.size
+    h = np.full((K - 1, ncol), np.nan)
+    wrong = 0
+    expected = 0.0
+    for j in range(ncol):
+        sel = col == j
+        y = pos[sel, 1]
+        rk = rank[sel]
+        o = np.argsort(y, kind="stable")
+        y, rk = y[o], rk[o]
+        for k in range(K - 1):
+            below = rk <= k
+            nk = int(below.sum())
+            if 0 < nk < y.size:
+                h[k, j] = 0.5 * (y[nk - 1] + y[nk])
+                # the upper group's grains among the lowest nk (= the lower group's above h)
+                wrong += int(np.sum(~below[:nk]))
+                expected += nk * (y.size - nk) / y.size
+    return dict(x=(np.arange(ncol) + 0.5) * w, h=h, order=order,
+                sorting_index=float(wrong / expected) if expected > 0 else float("nan"))
+
+
+def interface_roughness(position, layer, cell_width: float, column_width: float, diameter: float) -> dict:
+    """Deformation of the layer boundaries (cusp amplitude).
+
+    From :func:`interface_heights`: for every inner boundary the standard
+    deviation over x of h_k(x) and its peak-to-peak range, in grain
+    diameters; their means over the boundaries are ``roughness`` and
+    ``peak_to_peak``.  A boundary is inner when it has a height in every
+    column.  Flat layers give about the grain-scale scatter (< 1 d), cusps
+    their amplitude; in a fully mixed packing the boundaries are
+    ill-defined (the count-based h is nearly flat) and ``sorting_index``
+    is near 1 instead."""
+    ih = interface_heights(position, layer, cell_width, column_width)
+    h = ih["h"]
+    ok = np.all(np.isfinite(h), axis=1)
+    if not ok.any():
+        raise ValueError("no layer boundary crosses every column")
+    std = np.std(h[ok], axis=1) / diameter
+    ptp = np.ptp(h[ok], axis=1) / diameter
+    return dict(roughness=float(std.mean()), peak_to_peak=float(ptp.mean()), per_boundary=std.tolist(),
+                sorting_index=ih["sorting_index"], n_boundaries=int(ok.sum()), column_width=float(cell_width / h.shape[1]),
+                x=ih["x"], h=h)

@@ -33,6 +33,7 @@ __all__ = [
     "power_spectrum_x",
     "power_spectrum_radial",
     "dominant_wavenumber",
+    "mean_wavenumber",
     "autocorrelation_2d",
     "autocorrelation_2d_direct",
 ]
@@ -157,6 +158,20 @@ def dominant_wavenumber(k: np.ndarray, P: np.ndarray, kmin: float = 0.0) -> Tupl
         return float("nan"), float("nan")
     j = np.flatnonzero(ok)[np.argmax(P[ok])]
     return float(k[j]), float(2 * np.pi / k[j])
+
+
+def mean_wavenumber(k: np.ndarray, P: np.ndarray, kmin: float = 0.0) -> float:
+    """Power-weighted mean wave number sum k P / sum P over k > kmin (k = 0
+    excluded): the spectral centroid, which moves smoothly as structures
+    coarsen where the peak of a noisy spectrum jumps between bins.  NaN when
+    there is no power."""
+    k = np.asarray(k, dtype=np.float64)
+    P = np.asarray(P, dtype=np.float64)
+    ok = (k > max(kmin, 0.0)) & np.isfinite(P)
+    tot = float(np.sum(P[ok]))
+    if not ok.any() or tot <= 0:
+        return float("nan")
+    return float(np.sum(k[ok] * P[ok]) / tot)
 
 
 def _prepare(u: np.ndarray):

@@ -1,11 +1,17 @@
-"""Mixing measures: excess path length (eq 6.2), pair separation, power-law fits."""
+"""Mixing measures: excess path length (eq 6.2), pair separation, power-law fits,
+grain counts, frame intervals, time origins, seeds."""
 
 import numpy as np
 import pytest
 
 from gritpy.io import read_series
-from gritpy.mixing import excess_path_length, fit_power_law, lowest, pair_separation
-from gritpy.synthetic import packing, write_run
+from gritpy.mixing import (bootstrap_exponent, excess_path_length, excess_path_vs_interval, fit_broken_power_law,
+                           interface_heights, interface_roughness, layer_mixing_entropy, layer_thickness,
+                           fit_power_law, local_slope, lowest, pair_separation, scaled_count, seed_spread,
+                           subsample_frames, time_origin, viscosity_from_options)
+from gritpy.synthetic import (LAW_EXPONENTS, dimers, expected_excess_path, expected_pair_separation,
+                              gaussian_displacements, layered_packing, packing, random_walk_drift, rice_mean,
+                              write_run)
 
 D = 140e-6
 
@@ -30,6 +36,10 @@ def test_excess_path_straight_fall_is_zero_and_zigzag_known():
     com_drop = np.hypot(a * sign, b * s)
     # round-off: positions ~ 0.02 m carry ~4e-18 m of error each
     np.testing.assert_allclose(r["excess"], 5e-5 * s - com_drop, rtol=1e-10, atol=1e-16)
+    # every 2nd frame: the zig-zag disappears (steps (0, -2b)), excess 0
+    r2 = excess_path_length(t, pos, n=n, frame_interval=2 * (t[1] - t[0]))
+    assert list(r2["frames"]) == list(range(0, T, 2))
+    np.testing.assert_allclose(r2["excess"], 0.0, atol=1e-15)
 
 
 def test_excess_path_uses_lowest_grains_and_mass_weights():
@@ -44,48 +54,165 @@ def test_excess_path_uses_lowest_grains_and_mass_weights():
     assert r["path"][1] == pytest.approx(2e-3)
 
 
-def _fit_tolerance(t, sigma):
-    """4 standard errors of b for independent log-normal noise sigma: the
-    least-squares slope has se = sigma / sqrt(sum (log t - <log t>)^2)."""
+def test_subsample_frames():
+    t = np.arange(0, 21) * 5e-4  # output every 0.5 ms
+    assert list(subsample_frames(t, None)) == list(range(21))
+    assert list(subsample_frames(t, 1e-3)) == list(range(0, 21, 2))
+    assert list(subsample_frames(t, 2.5e-3)) == [0, 5, 10, 15, 20]
+    # uneven output: nearest frame to each multiple
+    tu = np.array([0.0, 0.9e-3, 2.1e-3, 2.9e-3, 4.2e-3])
+    assert list(subsample_frames(tu, 2e-3)) == [0, 2, 4]
+    with pytest.raises(ValueError, match="finer than the output interval"):
+        subsample_frames(t, 1e-4)
+
+
+def test_excess_path_against_interval_random_walk():
+    """Grains fall at V with a Brownian motion of diffusivity D on top.
+    Sampled every tau, a step is (0, -V tau) + N(0, 2 D tau) per component,
+    so E|step| is the Rice mean and the expected excess path is analytic
+    for every tau (synthetic.expected_excess_path): ~ tau^(-1/2) for fine
+    sampling, ~ 1/tau for coarse.  The measured path is a mean of
+    n * (t / tau) independent step lengths: its standard error is
+    sqrt(t / tau) std|step| / sqrt(n) with std|step|^2 = E|step|^2 -
+    E|step|^2 = (V tau)^2 + 4 D tau - rice^2 (the centre-of-mass drop has a
+    much smaller error, sqrt(2 D t / n)).  Tolerance 4 standard errors plus
+    the drop's.  Intervals 1, 2, 5, 20 dt; the excess must fall with tau
+    (predicted ratios 1 : 0.63 : 0.34 : 0.11 here)."""
+    V, Dif, dt, n_steps, n = 0.1, 2e-7, 2e-4, 200, 400
+    t, pos = random_walk_drift(n, n_steps, dt, V, Dif, seed=3, origin=(0.005, 0.02))
+    taus = [k * dt for k in (1, 2, 5, 20)]
+    res = excess_path_vs_interval(t, taus, positions=pos, n=n, weighted=False)
+    tf = t[-1]
+    finals = []
+    for tau, r in zip(taus, res):
+        assert r["t"][-1] == pytest.approx(tf) and r["interval"] == pytest.approx(tau)
+        exp = float(expected_excess_path(tf, tau, V, Dif, n=n))
+        m1 = float(rice_mean(V * tau, np.sqrt(2 * Dif * tau)))
+        var_step = (V * tau) ** 2 + 4 * Dif * tau - m1 ** 2
+        se = np.sqrt(tf / tau * var_step / n) + np.sqrt(2 * 2 * Dif * tf / n)
+        assert abs(r["excess"][-1] - exp) < 4 * se, (tau, r["excess"][-1], exp, se)
+        finals.append(r["excess"][-1])
+    assert all(a > b for a, b in zip(finals, finals[1:]))
+
+
+# --------------------------------------------------------------------------
+# pair separation
+# --------------------------------------------------------------------------
+def _slope_bound(t, eps_max):
+    """Largest change of a least-squares log-log slope caused by log errors
+    |eps| <= eps_max at the points: |sum (x - xm) eps| / sxx."""
     x = np.log(t)
-    return 4 * sigma / np.sqrt(np.sum((x - x.mean()) ** 2))
+    xm = x.mean()
+    return eps_max * np.sum(np.abs(x - xm)) / np.sum((x - xm) ** 2)
 
 
-@pytest.mark.parametrize("b", [0.5, 1.0, 1.5])
-def test_pair_separation_recovers_exponent(b):
-    """Grains start on a packing and move by c_i t^b (1 + eps(t)): every
-    pair vector changes by (c_i - c_j) t^b (1 + eps), so Delta d = a t^b (1 +
-    eps) with eps ~ N(0, sigma) shared by all pairs at time t.  The fitted b
-    must be within 4 standard errors (derived from sigma) of the truth, and
-    the standard error reported from the residuals must agree with the
-    derived one (chi distribution with n - 2 dof: within a factor 2)."""
-    rng = np.random.default_rng(int(10 * b))
-    pos0, rad, _, _ = packing(0.01, 0.02, D, bottom=0.01, seed=1)
+@pytest.fixture(scope="module")
+def packing600():
+    pos0, _, _, _ = packing(0.01, 0.02, D, bottom=0.01, seed=1)
+    return pos0[lowest(pos0, 600)]
+
+
+@pytest.mark.parametrize("law", ["ballistic", "diffusive", "richardson"])
+def test_pair_separation_readings_on_known_laws(law):
+    """2000 isolated pairs (synthetic.dimers: r0 uniform in 1-1.9 d, no
+    grain in two pairs) move by independent Gaussian displacements with
+    per-component std sigma t^b (ballistic: constant velocity, b = 1;
+    diffusive: Brownian, b = 0.5; Richardson: clock t^3, b = 1.5).  Every
+    reading has a closed-form expectation (synthetic.expected_pair_separation,
+    through the Rice mean).
+
+    Pointwise tolerance: each pair's value is a 1-Lipschitz function of the
+    pair's Gaussian relative displacement (per-component std s), so its
+    variance is <= s^2 (Gaussian Poincare inequality); the pairs are
+    independent, so se <= s / sqrt(P).  All points within 4 se.
+
+    Slopes: log errors |eps| <= 4 se / y shift a least-squares slope by at
+    most sum |x - xm| |eps| / sxx (_slope_bound).
+    * vector: b within that bound over 5 decades of s;
+    * mean, late window (s >= 10 r0_max): b within the bound plus the
+      offset bias b <r0^2> / (2 s_min^2) (the slope is b (1 - r0^2/(2 s^2)));
+    * mean, early window (s <= 0.1 r0_min): slope ~ 0: below
+      2 b (s_max / r0_min)^2 plus the bound;
+    * mean-change, early, on the expected curve: 2b within 1 %.
+    """
+    b = LAW_EXPONENTS[law]
+    P = 2000
+    pos0 = dimers(P, D, seed=7)
+    sigma = D / np.sqrt(2.0)  # s(t = 1 s) = D
+    s_grid = np.geomspace(0.01 * D, 1000 * D, 61)
+    t = (s_grid / D) ** (1.0 / b)
+    s = np.sqrt(2.0) * sigma * t ** b
+    tt = np.concatenate([[0.0], t])
+    u = gaussian_displacements(pos0.shape[0], tt, law, sigma, seed=int(10 * b))
+    pos = pos0[None] + u
+    r = {k: pair_separation(tt, pos, m=pos0.shape[0], diameter=D, kind=k, stop=-np.inf)  # no floor here
+         for k in ("mean", "vector", "mean-change")}
+    ps = r["mean"]
+    assert ps["n_pairs"] == P and ps["n_frames_used"] == tt.size
+    pr = np.sort(ps["pairs"], axis=1)
+    np.testing.assert_array_equal(pr[np.argsort(pr[:, 0])], np.arange(2 * P).reshape(P, 2))
+    np.testing.assert_array_equal(ps["dd"], ps["dd_mean"])
+    np.testing.assert_array_equal(r["vector"]["dd"], ps["dd_vector"])
+    np.testing.assert_array_equal(r["mean-change"]["dd"], ps["dd_change"])
+    r0 = np.linalg.norm(pos0[0::2] - pos0[1::2], axis=1)
+    assert ps["r0_mean"] == pytest.approx(r0.mean())
+    se = s / np.sqrt(P)
+    exp = {k: expected_pair_separation(r0, s, k) for k in ("mean", "vector", "mean-change")}
+    for kind, key in (("mean", "dd_mean"), ("vector", "dd_vector"), ("mean-change", "dd_change")):
+        got = ps[key][1:]
+        assert np.all(np.abs(got - exp[kind]) < 4 * se), (kind, np.max(np.abs(got - exp[kind]) / se))
+    # vector: exponent b over 5 decades of s
+    fv = fit_power_law(tt, ps["dd_vector"])
+    assert abs(fv.b - b) < _slope_bound(t, np.max(4 * se / exp["vector"])), fv.b
+    # mean, late: s >= 10 r0_max
+    late = s >= 10 * 1.9 * D
+    fm = fit_power_law(t[late], ps["dd_mean"][1:][late])
+    bias = b * np.mean(r0 ** 2) / (2 * s[late].min() ** 2)
+    tol = bias + _slope_bound(t[late], np.max(4 * se[late] / exp["mean"][late]))
+    assert abs(fm.b - b) < tol, (fm.b, tol)
+    # mean, early: s <= 0.1 r0_min: the offset hides the law
+    early = s <= 0.1 * r0.min()
+    fe = fit_power_law(t[early], ps["dd_mean"][1:][early])
+    tol = 2 * b * (s[early].max() / r0.min()) ** 2 + _slope_bound(t[early], np.max(4 * se[early] / exp["mean"][early]))
+    assert abs(fe.b) < tol, (fe.b, tol)
+    # mean-change, early, on the expected curve: 2b
+    assert fit_power_law(t[early], exp["mean-change"][early]).b == pytest.approx(2 * b, rel=0.01)
+
+
+def test_pair_separation_exact_power_law_and_selection(packing600):
+    """Grains move by c_i t^b (1 + eps(t)) with eps ~ N(0, 0.03) shared by
+    all grains: the vector reading is a t^b (1 + eps) exactly, so the fitted
+    b must be within 4 standard errors derived from the noise,
+    se = 0.03 / sqrt(sum (log t - <log t>)^2), and the residual standard
+    error must agree with that one within a factor 2 (chi with n-2 dof)."""
+    rng = np.random.default_rng(5)
+    pos0 = packing600
     t = np.geomspace(1e-3, 1e-1, 30)
     tt = np.concatenate([[0.0], t])
     sigma = 0.03
     eps = np.concatenate([[0.0], rng.normal(0, sigma, t.size)])
-    c = rng.normal(0, 1e-3, pos0.shape)  # m / s^b
-    pos = pos0[None] + (tt ** b * (1 + eps))[:, None, None] * c[None]
-    r = pair_separation(tt, pos, m=600, diameter=D)
-    assert r["n_pairs"] > 600 and r["n_frames_used"] == tt.size
-    fit = fit_power_law(r["t"], r["dd"])
-    assert fit.n == t.size
-    se_true = _fit_tolerance(t, sigma) / 4
-    assert abs(fit.b - b) < 4 * se_true
-    assert 0.5 < fit.se_b / se_true < 2.0
+    c = rng.normal(0, 1e-3, pos0.shape)
+    for b in (0.5, 1.5):
+        pos = pos0[None] + (tt ** b * (1 + eps))[:, None, None] * c[None]
+        r = pair_separation(tt, pos, m=600, diameter=D, kind="vector")
+        fit = fit_power_law(r["t"], r["dd"])
+        se_true = sigma / np.sqrt(np.sum((np.log(t) - np.log(t).mean()) ** 2))
+        assert fit.n == t.size and abs(fit.b - b) < 4 * se_true
+        assert 0.5 < fit.se_b / se_true < 2.0
     # pair selection: all pairs closer than 2 d at t = 0, none farther
-    p = pos[0]
-    d0 = np.linalg.norm(p[r["pairs"][:, 0]] - p[r["pairs"][:, 1]], axis=1)
-    assert np.all(d0 < 2 * D)
-    sel = lowest(p, 600)
-    dd = np.linalg.norm(p[sel][:, None] - p[sel][None], axis=2)
+    dd = np.linalg.norm(pos0[:, None] - pos0[None], axis=2)
     assert r["n_pairs"] == np.sum(np.triu(dd < 2 * D, 1))
+    # the old names are aliases
+    assert pair_separation(tt, pos, m=600, diameter=D, kind="absolute")["kind"] == "mean"
+    assert pair_separation(tt, pos, m=600, diameter=D, kind="distance")["kind"] == "mean-change"
+    with pytest.raises(ValueError):
+        pair_separation(tt, pos, m=600, diameter=D, kind="squared")
 
 
 def test_fit_window_and_crossover():
     """Delta d = t^0.5 below t = 0.01, continuous t^1.5 above: fits over each
-    window recover each exponent (no noise: round-off only)."""
+    window recover each exponent, and the two-segment fit finds both and the
+    break (no noise: round-off; the break within one step of the trial grid)."""
     t = np.geomspace(1e-4, 1, 41)
     tc = 1e-2
     y = np.where(t < tc, t ** 0.5, tc ** 0.5 * (t / tc) ** 1.5)
@@ -95,6 +222,34 @@ def test_fit_window_and_crossover():
     assert lo.se_b < 1e-8
     with pytest.raises(ValueError):
         fit_power_law(t, y, tmin=0.5, tmax=0.6)
+    bk = fit_broken_power_law(t, y, n_grid=400)
+    dx = (np.log(t[-3]) - np.log(t[2])) / 399
+    assert abs(np.log(bk.t_c / tc)) <= dx
+    # a break off the grid leaves one segment of mixed points: b within 2 %
+    assert bk.b1 == pytest.approx(0.5, rel=0.02) and bk.b2 == pytest.approx(1.5, rel=0.02)
+    np.testing.assert_allclose(bk(t), y, rtol=0.02)
+    ls = local_slope(t, y)
+    assert np.all(np.abs(ls[t < tc * 0.7] - 0.5) < 1e-9) and np.all(np.abs(ls[t > tc * 1.5] - 1.5) < 1e-9)
+
+
+def test_bootstrap_spread_matches_seed_spread(packing600):
+    """Diffusive grains: the block-bootstrap standard error of b on one run
+    should estimate the spread of b over independent seeds.  With 8 seeds
+    the sample std has a chi distribution with 7 dof (99 % between 0.39 and
+    1.7 of the truth) and the bootstrap its own noise: within a factor 3."""
+    t = np.geomspace(1e-3, 1e-1, 20)
+    tt = np.concatenate([[0.0], t])
+    bs, ses = [], []
+    for seed in range(8):
+        u = gaussian_displacements(600, tt, "diffusive", 2 * D, seed=100 + seed)
+        ps = pair_separation(tt, packing600[None] + u, m=600, diameter=D, kind="vector")
+        bt = bootstrap_exponent(ps, tt, n_boot=100, seed=seed)
+        bs.append(bt["b"])
+        ses.append(bt["se"])
+    sp = seed_spread(bs)
+    assert sp["n"] == 8 and sp["sem"] == pytest.approx(sp["std"] / np.sqrt(8))
+    assert abs(sp["mean"] - 0.5) < 4 * sp["sem"]
+    assert 1 / 3 < np.mean(ses) / sp["std"] < 3, (np.mean(ses), sp["std"])
 
 
 def test_pair_separation_stops_near_bottom(tmp_path):
@@ -110,6 +265,163 @@ def test_pair_separation_stops_near_bottom(tmp_path):
     first_bad = int(np.argmax(ymin < 10 * D))
     assert r["n_frames_used"] == first_bad and r["stop_time"] == pytest.approx(times[first_bad])
     assert np.all(ymin[:first_bad] >= 10 * D)
-    np.testing.assert_allclose(r["dd"], 0.0, atol=1e-15)  # rigid fall: no separation
+    np.testing.assert_allclose(r["dd_vector"], 0.0, atol=1e-15)  # rigid fall: no separation
+    np.testing.assert_allclose(r["dd_mean"], r["r0_mean"], rtol=1e-12)
     ex = excess_path_length(ser, n=1000)
     np.testing.assert_allclose(ex["excess"], 0.0, atol=1e-12)
+
+
+def test_time_origin():
+    t = np.linspace(0.01, 0.05, 5)
+    assert time_origin(t) == 0.0 and time_origin(t, mode="first-frame") == 0.01
+    assert time_origin(t, mode=0.004) == 0.004
+    # grains start moving at t = 0.02 at 1 d / 10 ms: 0.1 d reached at 0.021
+    p = np.zeros((5, 3, 2))
+    p[:, :, 1] = -np.maximum(0.0, t - 0.02)[:, None] * D / 0.01
+    assert time_origin(t, p, "motion", diameter=D) == pytest.approx(0.021)
+    with pytest.raises(ValueError):
+        time_origin(t, p, "sometime", diameter=D)
+
+
+def test_scaled_count():
+    """The thesis' counts are fractions of its 180 000 grains."""
+    assert scaled_count(None, 180000, 8000).count == 8000
+    assert scaled_count("auto", 180000, 600).count == 600
+    c = scaled_count(None, 6000, 8000)
+    assert c.count == 267 and c.rule == "fraction" and "267 of 6000" in c.describe("excess path")
+    assert scaled_count(None, 6000, 600).count == 20
+    assert scaled_count("10%", 6000, 8000).count == 600
+    c = scaled_count(8000, 6000, 8000)
+    assert c.count == 6000 and c.rule == "capped" and "only 6000" in c.describe("excess path")
+    assert scaled_count("1500", 6000, 8000).count == 1500
+    for bad in ("many", "0%", "150%", 1, 2.5):
+        with pytest.raises(ValueError):
+            scaled_count(bad, 6000, 8000)
+
+
+def test_viscosity_from_options():
+    assert viscosity_from_options("-cell_width 0.01 -fluid_viscosity 1.82e-05 -x 1") == pytest.approx(1.82e-5)
+    assert viscosity_from_options("-cell_width 0.01") is None and viscosity_from_options(None) is None
+
+
+# --------------------------------------------------------------------------
+# settled patterns (fig. 5.2): layer mixing index, sorting index, roughness
+# --------------------------------------------------------------------------
+W_SET, H_SET = 0.0125, 0.02
+
+
+def _straddle_bound(pos, lay, info, c, h_of_x):
+    """Upper bound of M for tags assigned by y - h(x) against the boundary
+    heights b_k: only boxes whose y-range meets a boundary curve
+    y = b_k + h(x) (over the box's x-range) hold more than one layer, and a
+    box meeting j curves holds at most j + 1 layers, entropy <= ln(j + 1)."""
+    y0 = pos[:, 1].min()
+    ix = (pos[:, 0] / c).astype(int)
+    iy = ((pos[:, 1] - y0) / c).astype(int)
+    total = 0.0
+    for (bx, by) in set(zip(ix.tolist(), iy.tolist())):
+        xs = np.linspace(bx * c, min((bx + 1) * c, W_SET), 200)
+        hx = h_of_x(xs)
+        lo, hi = y0 + by * c, y0 + (by + 1) * c
+        j = sum(1 for b in info["boundaries"] if (b + hx.min() <= hi) and (b + hx.max() >= lo))
+        if j:
+            total += np.sum((ix == bx) & (iy == by)) * np.log(j + 1)
+    return total / pos.shape[0]
+
+
+@pytest.fixture(scope="module")
+def patterns():
+    A = 0.002  # cusp amplitude 2 mm = 14 d
+    out = {}
+    for name, amp in (("flat", 0.0), ("cusped", A), ("mixed", 0.0)):
+        out[name] = layered_packing(name, amplitude=amp, cell_width=W_SET, cell_height=H_SET, diameter=D, seed=3)
+    return out
+
+
+def test_layer_mixing_index_tells_layers_cusps_and_mixing_apart(patterns):
+    """Boxes of 0.3 layer thickness (not aligned with the boundaries).
+    flat and cusped: M below the straddling-box bound (_straddle_bound /
+    <S>_shuffled); mixed: M = 1 within 4 standard errors (the tags are a
+    random permutation, like the shuffled reference).  Ordering
+    flat < cusped << mixed."""
+    Ms = {}
+    for name, (pos, rad, lay, tr, info) in patterns.items():
+        c = 0.3 * info["thickness"]
+        r = layer_mixing_entropy(pos, lay, W_SET, cell_size=c)
+        assert r["n_layers"] == 8 and r["cell_size"] == pytest.approx(c)
+        Ms[name] = r
+        if name != "mixed":
+            lam, A = info["wavelength"], info["amplitude"]
+            hfun = (lambda x: A * (np.abs(np.sin(np.pi * x / lam)) - 2 / np.pi)) if A else (lambda x: 0 * x)
+            bound = _straddle_bound(pos, lay, info, c, hfun) / r["S_shuffled"]
+            assert 0 < r["M"] <= bound, (name, r["M"], bound)
+        else:
+            assert abs(r["M"] - 1.0) < 4 * r["se_M"], (r["M"], r["se_M"])
+    assert Ms["flat"]["M"] < Ms["cusped"]["M"] < 0.2 < 0.9 < Ms["mixed"]["M"]
+    # the default box (a quarter of the layer thickness) is used without cell_size
+    pos, _, lay, _, info = patterns["flat"]
+    assert layer_mixing_entropy(pos, lay, W_SET)["cell_size"] == pytest.approx(0.25 * layer_thickness(pos, lay))
+
+
+def test_sorting_index_and_roughness(patterns):
+    """Columns of w = 4 d.  The count-based boundary height of a column is
+    within g of the column mean of the boundary curve, g = half the largest
+    vertical gap between consecutive grains (row spacing 0.883 d plus twice
+    the 0.25 d jitter: g = 0.69 d), and the column mean of
+    h(x) = A (|sin(pi x / lam)| - 2/pi) is within w^2 A pi^2 / (24 lam^2) of
+    h at the column centre where h is smooth and within w A pi / (4 lam) in
+    a column holding a kink.  |std(a) - std(b)| <= rms(a - b), so the
+    roughness R is within the rms of those per-column bounds of the std of h
+    at the column centres.  Flat layers: R <= g.  Sorting index: 0 for flat
+    layers exactly (tags by height); for cusps at most the grains inside
+    each column's band of boundary heights over the random expectation;
+    for mixed tags 1 within 4 standard errors (hypergeometric variances,
+    boundaries added as if fully correlated)."""
+    w = 4 * D
+    g = 0.5 * (0.883 + 0.5) * D
+    pos, _, lay, _, info = patterns["flat"]
+    r = interface_roughness(pos, lay, W_SET, w, D)
+    assert r["n_boundaries"] == 7 and r["sorting_index"] == 0.0
+    assert r["roughness"] <= g / D
+    pos, _, lay, _, info = patterns["cusped"]
+    A, lam = info["amplitude"], info["wavelength"]
+    r = interface_roughness(pos, lay, W_SET, w, D)
+    xc = r["x"]
+    wcol = r["column_width"]
+    h = A * (np.abs(np.sin(np.pi * xc / lam)) - 2 / np.pi)
+    kinks = np.arange(0, W_SET + lam / 2, lam)
+    has_kink = np.array([np.any(np.abs(kinks - x) <= wcol / 2) for x in xc])
+    e = g + np.where(has_kink, wcol * A * np.pi / (4 * lam), wcol ** 2 * A * np.pi ** 2 / (24 * lam ** 2))
+    tol = np.sqrt(np.mean(e ** 2)) / D
+    assert abs(r["roughness"] - np.std(h) / D) <= tol, (r["roughness"], np.std(h) / D, tol)
+    assert r["roughness"] > 10 * interface_roughness(*patterns["flat"][0:1], patterns["flat"][2], W_SET, w, D)[
+        "roughness"]
+    # sorting index of the cusps: bounded by the grains in the boundary bands
+    ih = interface_heights(pos, lay, W_SET, w)
+    col = np.clip((pos[:, 0] / wcol).astype(int), 0, xc.size - 1)
+    band, expected = 0, 0.0
+    for j in range(xc.size):
+        xs = np.linspace(j * wcol, (j + 1) * wcol, 100)
+        hx = A * (np.abs(np.sin(np.pi * xs / lam)) - 2 / np.pi)
+        yj = pos[col == j, 1]
+        for b in info["boundaries"]:
+            band += np.sum((yj >= b + hx.min()) & (yj <= b + hx.max()))
+        for k in range(7):
+            nk = np.sum(np.isin(lay[col == j], ih["order"][:k + 1]))
+            expected += nk * (yj.size - nk) / yj.size
+    assert 0 < ih["sorting_index"] <= band / expected
+    # mixed: 1 within 4 standard errors
+    pos, _, lay, _, info = patterns["mixed"]
+    ih = interface_heights(pos, lay, W_SET, w)
+    col = np.clip((pos[:, 0] / wcol).astype(int), 0, xc.size - 1)
+    mean, sd = 0.0, 0.0
+    for k in range(7):
+        var_k = 0.0
+        for j in range(xc.size):
+            sel = col == j
+            n = sel.sum()
+            nk = np.sum(np.isin(lay[sel], ih["order"][:k + 1]))
+            mean += nk * (n - nk) / n
+            var_k += nk * ((n - nk) / n) * (nk / n) * (n - nk) / (n - 1)
+        sd += np.sqrt(var_k)
+    assert abs(ih["sorting_index"] - 1.0) < 4 * sd / mean, (ih["sorting_index"], sd / mean)

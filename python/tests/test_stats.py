@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from gritpy.stats import (area_fraction, autocorrelation_2d, autocorrelation_2d_direct, bin_grains,
-                          dominant_wavenumber, power_spectrum_radial, power_spectrum_x, velocity_histogram)
+                          dominant_wavenumber, mean_wavenumber, power_spectrum_radial, power_spectrum_x,
+                          velocity_histogram)
 
 
 @pytest.mark.parametrize("shape", [(7, 5), (12, 16), (9, 1)])
@@ -88,3 +89,18 @@ def test_velocity_histogram_and_binning():
     assert np.all(np.isnan(mean[0, 1]))
     phi = area_fraction(pos, np.full(3, 0.1), 1.0, 1.0, 2, 2)
     assert phi[0, 0] == pytest.approx(2 * np.pi * 0.01 / 0.25)
+
+
+def test_mean_wavenumber():
+    """Spectral centroid: one cosine of m periods across the row puts all
+    the power (k > 0) in bin m, so k_mean = 2 pi m / W exactly; two
+    cosines of equal amplitude give the mean of their wave numbers; no
+    power gives NaN."""
+    W, nx = 0.01, 128
+    x = (np.arange(nx) + 0.5) * W / nx
+    k, P = power_spectrum_x(np.cos(2 * np.pi * 5 * x / W)[None, :], W / nx)
+    assert mean_wavenumber(k, P) == pytest.approx(2 * np.pi * 5 / W, rel=1e-9)
+    f = np.cos(2 * np.pi * 3 * x / W) + np.cos(2 * np.pi * 9 * x / W)
+    k, P = power_spectrum_x(f[None, :], W / nx)
+    assert mean_wavenumber(k, P) == pytest.approx(2 * np.pi * 6 / W, rel=1e-9)
+    assert np.isnan(mean_wavenumber(k, np.zeros_like(P)))
