@@ -25,7 +25,14 @@ subcommands:
   civ-check  CIV on pictures rendered from two snapshots vs the simulated motion (angle alpha)
   stats      velocity histograms and dominant wave numbers of one snapshot
   mixing     excess path length (eq 6.2) and pair separation with power-law fit of a run
-  figures    figures like thesis figs 6.1, 6.4, 6.5 for one or more runs
+  sequence   thesis figs 5.1/6.2/6.3: density pictures (grey/black layer stripes) at equal time steps
+  settled    thesis fig 5.2: settled pattern with mixing index, sorting index, boundary roughness
+  autocorr   thesis fig 6.1: C_x, C_y maps (eq 6.1) at equal steps, wave number of the C_y lines
+  spectra    thesis ch. 6: velocity histograms, wave numbers of density and velocity fields in time
+  excess     thesis fig 6.4: excess path length vs centre-of-mass drop, frame-interval dependence
+  pairs      thesis fig 6.5: pair separation in three readings, power-law fits, local slopes
+  exponent   pair-separation exponent of several runs (seeds), mean and spread per viscosity
+  figures    all the thesis figures above for one or more runs
   synth      write synthetic grit-format data (for trying the tools)
 
 Run 'python3 -m gritpy SUBCOMMAND --help' for the options of each.
@@ -133,23 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="write a PNG with the histograms and spectra")
     p.add_argument("--json", help="write the numbers to this file")
 
-    p = sub.add_parser("mixing", help="excess path length and pair separation of a run")
-    p.add_argument("directory")
-    _add_mixing_args(p)
-    p.add_argument("--every", type=int, default=1, help="use every k-th snapshot (default 1)")
-    p.add_argument("--json", help="write the results to this file")
-
-    p = sub.add_parser("figures", help="figures like thesis figs 6.1, 6.4, 6.5",
-                       description="Writes autocorr_<run>.png, excess_path.png, pair_separation.png and "
-                                   "figures.json into the output directory.")
-    p.add_argument("runs", nargs="+", metavar="RUN_DIR", help="grit output directories (snap_*.h5)")
-    p.add_argument("-o", "--output", required=True, help="output directory")
-    p.add_argument("--labels", nargs="+", help="curve labels (default: directory names)")
-    _add_mixing_args(p)
-    p.add_argument("--times", type=int, default=5, help="instants in the autocorrelation figure (default 5)")
-    p.add_argument("--bin-diameters", type=float, default=2.5,
-                   help="velocity bin size in mean diameters (default 2.5)")
-    p.add_argument("--every", type=int, default=1, help="use every k-th snapshot for the mixing measures")
+    _add_thesis_parsers(sub)
 
     p = sub.add_parser("synth", help="write synthetic grit-format data",
                        description="pair: two frames of a packing moved by a cellular displacement field "
@@ -170,14 +161,154 @@ def build_parser() -> argparse.ArgumentParser:
 # --------------------------------------------------------------------------
 
 
-def _add_mixing_args(p):
-    """Options shared by 'mixing' and 'figures' (thesis section 6.2 measures)."""
-    p.add_argument("--n", type=int, default=8000, help="grains for the excess path length (default 8000)")
-    p.add_argument("--m", type=int, default=600, help="lowest grains for pair separation (default 600)")
-    p.add_argument("--kind", choices=("vector", "distance", "absolute"), default="vector",
-                   help="definition of Delta d (default vector: <|r_ij(t) - r_ij(0)|>)")
-    p.add_argument("--fit-tmin", type=float, help="fit window start [s after the first frame]")
-    p.add_argument("--fit-tmax", type=float, help="fit window end [s after the first frame]")
+# ---- thesis analyses (figures / mixing / stats; docs/thesis.md) ----------
+COUNT_HELP = ("N (absolute), P%% (of the cell's grains), Llayers (thesis particle layers of 300 grains "
+              "per 5 cm of width) or auto (default: the thesis' {} of 180 000 grains, scaled to the cell)")
+
+
+def _add_count_args(p, n=True, m=True):
+    if n:
+        p.add_argument("--n", default="auto", help="grains for the excess path length: " + COUNT_HELP.format("8000"))
+    if m:
+        p.add_argument("--m", default="auto", help="lowest grains for the pair separation: " + COUNT_HELP.format("600"))
+
+
+def _add_pair_args(p):
+    p.add_argument("--kind", choices=("mean", "vector", "mean-change", "absolute", "distance"), default="mean",
+                   help="Delta d: mean = <|r_ij(t)|> (default, the thesis'), vector = <|r_ij(t) - r_ij(0)|>, "
+                        "mean-change = <|r_ij(t)|> - <|r_ij(0)|> (absolute, distance: old names)")
+    p.add_argument("--fit-tmin", type=float, help="fit window start [s from the time origin] (default t_end/10)")
+    p.add_argument("--fit-tmax", type=float, help="fit window end [s from the time origin] (default t_end)")
+    p.add_argument("--origin", default="release",
+                   help="time origin: release (t = 0, default), first-frame, motion (mean displacement "
+                        "0.1 d) or a time [s]")
+
+
+def _add_time_args(p, n=6):
+    p.add_argument("--times", type=int, default=n, help=f"number of equal time steps (default {n})")
+    p.add_argument("--t-start", type=float, help="first time [s] (default the first snapshot)")
+    p.add_argument("--t-end", type=float, help="last time [s] (default the last snapshot)")
+
+
+def _origin(v):
+    try:
+        return float(v)
+    except ValueError:
+        return v
+
+
+def _add_thesis_parsers(sub):
+    p = sub.add_parser("mixing", help="excess path length and pair separation of a run",
+                       description="Eq. 6.2 and the pair separation of one run as JSON (all three readings "
+                                   "of Delta d; docs/thesis.md). The counts used are printed on stderr.")
+    p.add_argument("directory")
+    _add_count_args(p)
+    _add_pair_args(p)
+    p.add_argument("--frame-interval", type=float, help="sum eq. 6.2 over frames this far apart [s] "
+                                                        "(default every frame)")
+    p.add_argument("--every", type=int, default=1, help="use every k-th snapshot (default 1)")
+    p.add_argument("--json", help="write the results to this file")
+
+    p = sub.add_parser("sequence", help="thesis figs 5.1/6.2/6.3: density pictures at equal time steps",
+                       description="One row per run, grains grey/black by layer tag on white, at equal time "
+                                   "steps (the same times in every row).")
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
+    p.add_argument("--labels", nargs="+", help="row labels (default: directory names)")
+    _add_time_args(p, 6)
+    p.add_argument("--no-stripes", action="store_true", help="all grains black")
+    p.add_argument("--layers-per-stripe", type=int, default=1, help="consecutive layer tags per stripe (default 1)")
+
+    p = sub.add_parser("settled", help="thesis fig 5.2: settled pattern and mixing measures",
+                       description="Last frame of each run with its layers; mixing index M (layer entropy on "
+                                   "boxes of a quarter layer thickness over its value for shuffled tags: 0 "
+                                   "layered, 1 random), sorting index S (0 sorted columns, 1 random) and "
+                                   "boundary roughness R [d] (cusp amplitude).")
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
+    p.add_argument("--labels", nargs="+")
+    p.add_argument("--colours", action="store_true", help="RGB layer colours instead of grey/black stripes")
+    p.add_argument("--box-fraction", type=float, default=0.25,
+                   help="entropy box side over the initial layer thickness (default 0.25)")
+    p.add_argument("--column-diameters", type=float, default=4.0,
+                   help="column width for the boundary heights, in diameters (default 4)")
+    p.add_argument("--json", help="write the numbers to this file")
+
+    p = sub.add_parser("autocorr", help="thesis fig 6.1: velocity autocorrelation maps and C_y line wave number",
+                       description="C_x (top) and C_y (bottom) of eq. 6.1 at equal time steps; the wave number "
+                                   "of the vertical lines of C_y at each time is printed.")
+    p.add_argument("directory")
+    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
+    _add_time_args(p, 5)
+    p.add_argument("--source", choices=("grains", "grid", "civ"), default="grains",
+                   help="velocity: grains binned (default), grid = /fields/grain_velocity, civ = CIV between "
+                        "camera-like pictures of consecutive snapshots")
+    p.add_argument("--bin-diameters", type=float, default=2.5, help="bin size for --source grains (default 2.5 d)")
+    p.add_argument("--zone", choices=("all", "moving"), default="all",
+                   help="all: the whole field (eq. 6.1, default); moving: only the rows of moving grains")
+    p.add_argument("--json", help="write the numbers to this file")
+
+    p = sub.add_parser("spectra", help="velocity histograms and wave numbers of density and velocity in time")
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
+    p.add_argument("--labels", nargs="+")
+    _add_time_args(p, 5)
+    p.add_argument("--bin-diameters", type=float, default=2.5, help="field bin size (default 2.5 d)")
+    p.add_argument("--ymin", type=float, help="only rows above this height [m] for the spectra")
+    p.add_argument("--ymax", type=float, help="only rows below this height [m] for the spectra")
+    p.add_argument("--json", help="write the numbers to this file")
+
+    p = sub.add_parser("excess", help="thesis fig 6.4: excess path length vs centre-of-mass drop",
+                       description="Eq. 6.2 of the N lowest grains for each run; the second panel shows, for "
+                                   "the first run, how it depends on the frame interval.")
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
+    p.add_argument("--labels", nargs="+")
+    _add_count_args(p, m=False)
+    p.add_argument("--frame-interval", type=float, help="frame interval [s] of the main panel (default every frame)")
+    p.add_argument("--intervals", type=float, nargs="+",
+                   help="intervals [s] of the interval panel (default: every frame, 1 ms, 20 ms, 2/5/10 x output)")
+    p.add_argument("--every", type=int, default=1, help="read every k-th snapshot")
+    p.add_argument("--json", help="write the numbers to this file")
+
+    p = sub.add_parser("pairs", help="thesis fig 6.5: pair separation, fits and local slopes",
+                       description="Delta d(t) of the pairs closer than 2 d among the M lowest grains, until a "
+                                   "grain is 10 d from the floor, in three readings, with a t^b over the fit "
+                                   "window, a two-segment fit (early/late exponents) and a block bootstrap.")
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
+    p.add_argument("--labels", nargs="+")
+    _add_count_args(p, n=False)
+    _add_pair_args(p)
+    p.add_argument("--frame-interval", type=float, help="use frames this far apart [s]")
+    p.add_argument("--every", type=int, default=1, help="read every k-th snapshot")
+    p.add_argument("--json", help="write the numbers to this file")
+
+    p = sub.add_parser("exponent", help="pair-separation exponent over seeds, grouped by viscosity",
+                       description="b of Delta d = a t^b for each run and, per viscosity (-fluid_viscosity of "
+                                   "the run), the mean, standard deviation over seeds and standard error.")
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    _add_count_args(p, n=False)
+    _add_pair_args(p)
+    p.add_argument("--no-group", action="store_true", help="one group for all runs")
+    p.add_argument("--json", help="write the numbers to this file")
+
+    p = sub.add_parser("figures", help="all thesis figures (5.1-6.5) for one or more runs",
+                       description="Writes sequence.png, settled.png, autocorr_<run>.png, spectra.png, "
+                                   "excess_path.png, pair_separation.png and figures.json.")
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR", help="grit output directories (snap_*.h5)")
+    p.add_argument("-o", "--output", required=True, help="output directory")
+    p.add_argument("--labels", nargs="+", help="curve labels (default: directory names)")
+    _add_count_args(p)
+    _add_pair_args(p)
+    p.add_argument("--times", type=int, default=5, help="equal time steps in the sequences (default 5)")
+    p.add_argument("--bin-diameters", type=float, default=2.5,
+                   help="velocity bin size in mean diameters (default 2.5)")
+    p.add_argument("--source", choices=("grains", "grid", "civ"), default="grains",
+                   help="velocity field of the autocorrelation (default grains)")
+    p.add_argument("--frame-interval", type=float, help="frame interval [s] of eq. 6.2 (default every frame)")
+    p.add_argument("--every", type=int, default=1, help="use every k-th snapshot for the mixing measures")
+
 
 def _emit_json(out, path):
     """Print a result as JSON and, with --json PATH, also write it there."""
@@ -373,24 +504,158 @@ def _cmd_stats(a):
     return 0
 
 
-def _cmd_mixing(a):
-    from .figures import _mixing_series
-    from .mixing import excess_path_length, fit_power_law, pair_separation
+def _strip_arrays(d):
+    return {k: v for k, v in d.items() if k not in ("t", "dd_mean", "dd_vector", "dd_change", "local_slope")}
 
-    ser = _mixing_series(a.directory, max(a.n, a.m), a.every)
-    ex = excess_path_length(ser.times, ser.position[:, :a.n], n=a.n, radius=ser.radius[:a.n])
-    ps = pair_separation(ser.times, ser.position, m=a.m, diameter=ser.grain_diameter, kind=a.kind)
-    t = ps["t"] - ser.times[0]
-    out = dict(directory=a.directory, frames=int(ser.n_frames), n_lowest=int(ex["grains"].size),
-               final_time=float(ser.times[-1]), final_drop_m=float(ex["drop"][-1]),
-               final_excess_m=float(ex["excess"][-1]), n_pairs=ps["n_pairs"],
-               pair_frames=ps["n_frames_used"], pair_stop_time=ps["stop_time"], kind=a.kind)
-    try:
-        out["fit"] = fit_power_law(t, ps["dd"], a.fit_tmin, a.fit_tmax).as_dict()
-    except ValueError as exc:
-        out["fit"] = None
-        out["fit_error"] = str(exc)
+
+def _cmd_mixing(a):
+    from .figures import _first_snapshot, _mixing_series, pair_analysis
+    from .mixing import THESIS_N_EXCESS, excess_path_length, scaled_count
+
+    first = _first_snapshot(a.directory)
+    cn = scaled_count(a.n, first.n, THESIS_N_EXCESS, cell_width=first.cell_width)
+    print(cn.describe("excess path"), file=sys.stderr)
+    ser = _mixing_series(a.directory, cn.count, a.every)
+    ex = excess_path_length(ser.times, ser.position, n=cn.count, radius=ser.radius, frame_interval=a.frame_interval)
+    pa = pair_analysis(a.directory, m=a.m, kind=a.kind, fit_tmin=a.fit_tmin, fit_tmax=a.fit_tmax,
+                       origin=_origin(a.origin), every=a.every, bootstrap=0)
+    print(pa["count_text"], file=sys.stderr)
+    out = dict(directory=a.directory, frames=int(ser.n_frames), n_total=first.n, n_lowest=int(ex["grains"].size),
+               n_count=cn.as_dict(), frame_interval=ex["interval"], excess_frames=int(ex["frames"].size),
+               final_time=float(ex["t"][-1]), final_drop_m=float(ex["drop"][-1]),
+               final_excess_m=float(ex["excess"][-1]))
+    out.update(pairs=_strip_arrays(pa), kind=pa["kind"], fit=pa["fits"][pa["kind"]])
     return _emit_json(out, a.json)
+
+
+def _cmd_sequence(a):
+    from .figures import fig_sequence
+
+    r = fig_sequence(a.runs, a.output, n=a.times, t_start=a.t_start, t_end=a.t_end, labels=a.labels,
+                     stripes=not a.no_stripes, layers_per_stripe=a.layers_per_stripe)
+    for run in r["runs"]:
+        print(f"{run['label']}: t = {', '.join(f'{t:.4g}' for t in run['times'])} s "
+              f"(largest deviation from equal steps {run['max_time_deviation']:.3g} s)")
+    print(f"{a.output}")
+    return 0
+
+
+def _cmd_settled(a):
+    from .figures import fig_settled
+
+    r = fig_settled(a.runs, a.output, labels=a.labels, colours=a.colours, box_fraction=a.box_fraction,
+                    column_diameters=a.column_diameters)
+    for run in r["runs"]:
+        m0, m1 = run["initial"], run["settled"]
+        print(f"{run['label']}: t = {m1['time']:.4g} s: M = {m1['M']:.3f} +- {m1['se_M']:.3f} (t0: {m0['M']:.3f}), "
+              f"S = {m1['sorting_index']:.3f} (t0: {m0['sorting_index']:.3f}), R = {m1['roughness_d']:.2f} d "
+              f"(t0: {m0['roughness_d']:.2f} d); boxes {m1['box_size_m'] * 1e3:.3g} mm")
+    if a.json:
+        from .figures import _dump
+
+        _dump(r, a.json)
+    print(a.output)
+    return 0
+
+
+def _cmd_autocorr(a):
+    from .figures import _dump, fig_autocorrelation
+
+    r = fig_autocorrelation(a.directory, a.output, a.times, a.bin_diameters, source=a.source, t_start=a.t_start,
+                            t_end=a.t_end, zone=a.zone)
+    for t, ln in zip(r["times"], r["lines"]):
+        txt = "no lines" if not ln or not np.isfinite(ln["k"]) else \
+            f"C_y lines: k = {ln['k']:.4g} rad/m, spacing {ln['wavelength'] * 1e3:.3g} mm"
+        print(f"t = {t:.4g} s: {txt}")
+    if a.json:
+        _dump(r, a.json)
+    print(a.output)
+    return 0
+
+
+def _cmd_spectra(a):
+    from .figures import _dump, fig_spectra
+
+    r = fig_spectra(a.runs, a.output, a.times, a.bin_diameters, labels=a.labels, ymin=a.ymin, ymax=a.ymax,
+                    t_start=a.t_start, t_end=a.t_end)
+    for run in r["runs"]:
+        for i, t in enumerate(run["times"]):
+            ks = ", ".join(f"{n} {run['k'][n]['mean'][i]:.4g}" for n in ("density", "ux", "uy"))
+            print(f"{run['label']} t = {t:.4g} s: std(v_x, v_y) = ({run['vx_std'][i]:.3g}, {run['vy_std'][i]:.3g}) "
+                  f"m/s; mean k [rad/m]: {ks}")
+    if a.json:
+        _dump(r, a.json)
+    print(a.output)
+    return 0
+
+
+def _cmd_excess(a):
+    from .figures import _dump, fig_excess_path
+
+    r = fig_excess_path(a.runs, a.output, n=a.n, labels=a.labels, frame_interval=a.frame_interval,
+                        intervals=a.intervals, every=a.every)
+    for run in r["runs"]:
+        print(run["count_text"])
+        print(f"{run['label']}: every {run['interval'] * 1e3:.3g} ms, drop {run['final_drop'] * 1e3:.4g} mm, "
+              f"excess {run['final_excess'] * 1e3:.4g} mm")
+        for s in run.get("interval_study", []):
+            print(f"  interval {s['interval'] * 1e3:.3g} ms ({s['frames']} frames, to t = {s['final_time']:.4g} s): "
+                  f"drop {s['final_drop'] * 1e3:.4g} mm, excess {s['final_excess'] * 1e3:.4g} mm")
+    if a.json:
+        _dump(r, a.json)
+    print(a.output)
+    return 0
+
+
+def _print_pairs(run):
+    print(run["count_text"])
+    print(f"  {run['n_pairs']} pairs, <|r_ij(0)|> = {run['r0_mean'] / run['diameter']:.3f} d, {run['frames']} frames, "
+          f"stop {run['stop_time']}, origin {run['origin']} (t0 = {run['t0']:.4g} s), "
+          f"fit window [{run['fit_window'][0]:.4g}, {run['fit_window'][1]:.4g}] s")
+    for k in ("mean", "vector", "mean-change"):
+        f, bk = run["fits"][k], run["broken"][k]
+        fit = f"b = {f['b']:.3f} +- {f['se_b']:.3f} ({f['n']} points)" if "b" in f else f["error"]
+        brk = (f"early {bk['b1']:.3f} +- {bk['se_b1']:.3f}, late {bk['b2']:.3f} +- {bk['se_b2']:.3f}, "
+               f"t_c = {bk['t_c']:.4g} s") if "b1" in bk else bk["error"]
+        mark = " <- default" if k == run["kind"] else ""
+        print(f"  {k:11s}: {fit}; two segments: {brk}{mark}")
+    bt = run.get("bootstrap")
+    if bt and "se" in bt:
+        print(f"  block bootstrap of b ({run['kind']}): se {bt['se']:.3f}, 95 % [{bt['q025']:.3f}, {bt['q975']:.3f}]")
+
+
+def _cmd_pairs(a):
+    from .figures import _dump, fig_pair_separation
+
+    r = fig_pair_separation(a.runs, a.output, labels=a.labels, m=a.m, kind=a.kind, fit_tmin=a.fit_tmin,
+                            fit_tmax=a.fit_tmax, origin=_origin(a.origin), every=a.every,
+                            frame_interval=a.frame_interval)
+    for run in r["runs"]:
+        print(run["run"])
+        _print_pairs(run)
+    if a.json:
+        _dump(r, a.json)
+    print(a.output)
+    return 0
+
+
+def _cmd_exponent(a):
+    from .figures import _dump, pair_exponents
+
+    r = pair_exponents(a.runs, kind=a.kind, group_by="none" if a.no_group else "viscosity", m=a.m,
+                       fit_tmin=a.fit_tmin, fit_tmax=a.fit_tmax, origin=_origin(a.origin))
+    for run in r["runs"]:
+        print(f"{run['run']}: mu = {run['viscosity']}, {run['count']} grains, {run['n_pairs']} pairs, "
+              f"b = {run['b']:.3f} +- {run['se_b']:.3f} (bootstrap {run['bootstrap_se']:.3f}) over "
+              f"[{run['fit_window'][0]:.4g}, {run['fit_window'][1]:.4g}] s")
+    for g in r["groups"]:
+        b = g["b"]
+        print(f"mu = {g['viscosity']}: b = {b['mean']:.3f}, std {b['std']:.3f}, sem {b['sem']:.3f} over {b['n']} runs"
+              f" ({r['kind']}); two segments: early {g['b_early']['mean']:.3f} +- {g['b_early']['std']:.3f}, "
+              f"late {g['b_late']['mean']:.3f} +- {g['b_late']['std']:.3f}")
+    if a.json:
+        _dump(r, a.json)
+    return 0
 
 
 def _cmd_figures(a):
@@ -398,11 +663,14 @@ def _cmd_figures(a):
 
     s = make_figures(a.runs, a.output, n_lowest=a.n, pairs_m=a.m, fit_tmin=a.fit_tmin, fit_tmax=a.fit_tmax,
                      n_times=a.times, bin_diameters=a.bin_diameters, every=a.every, labels=a.labels,
-                     kind=a.kind)
-    for r in s["runs"]:
-        f = r["fit"]
-        fit = f"b = {f['b']:.3f} +- {f['se_b']:.3f}" if f else r.get("fit_error", "no fit")
-        print(f"{r['label']}: {r['n_pairs']} pairs, {r['pair_frames']} frames, {fit}")
+                     kind=a.kind, source=a.source, frame_interval=a.frame_interval, origin=_origin(a.origin))
+    for ex, pr in zip(s["excess"]["runs"], s["pairs"]["runs"]):
+        print(ex["count_text"])
+        print(f"{pr['run']}")
+        _print_pairs(pr)
+    for st in s["settled"]["runs"]:
+        m1 = st["settled"]
+        print(f"{st['label']}: settled M = {m1['M']:.3f}, S = {m1['sorting_index']:.3f}, R = {m1['roughness_d']:.2f} d")
     print(f"figures in {a.output}")
     return 0
 
@@ -437,6 +705,8 @@ COMMANDS = {
     "info": _cmd_info, "render": _cmd_render, "panel": _cmd_panel, "animate": _cmd_animate,
     "civ": _cmd_civ, "civ-check": _cmd_civ_check, "stats": _cmd_stats, "mixing": _cmd_mixing,
     "figures": _cmd_figures, "synth": _cmd_synth,
+    "sequence": _cmd_sequence, "settled": _cmd_settled, "autocorr": _cmd_autocorr, "spectra": _cmd_spectra,
+    "excess": _cmd_excess, "pairs": _cmd_pairs, "exponent": _cmd_exponent,
 }
 
 

@@ -1,15 +1,22 @@
-"""Figures analogous to thesis figs 6.1, 6.4 and 6.5 from grit run directories.
+"""The thesis' figures (Niebling 2009, chapters 5 and 6) from grit run directories.
 
-* ``autocorr_<run>.png`` (fig 6.1): C_x(d) (top row) and C_y(d) (bottom row)
-  at ``n_times`` instants evenly spaced over the run, from grain velocities
-  averaged in square bins of ``bin_diameters`` mean diameters (eq. 6.1,
-  empty bins absent).
-* ``excess_path.png`` (fig 6.4): excess path length r versus centre-of-mass
-  drop Delta r_c of the N lowest grains (eq. 6.2), one curve per run.
-* ``pair_separation.png`` (fig 6.5): Delta d(t) log-log for each run with
-  the power-law fit a t^b over the chosen window.
-* ``figures.json``: the numbers behind the plots (fits with standard
-  errors, pair counts, stop times).
+One function (and one ``gritpy`` subcommand) per figure; every one returns
+the numbers behind its picture, which the subcommands also write as JSON.
+
+====================  =============================  ============================================
+thesis figure         function                       subcommand
+====================  =============================  ============================================
+5.1, 6.2, 6.3         :func:`fig_sequence`           ``sequence``: density pictures, equal steps
+5.2                   :func:`fig_settled`            ``settled``: last frame + mixing measures
+6.1                   :func:`fig_autocorrelation`    ``autocorr``: C_x, C_y maps, C_y line k(t)
+chapter 6 intro       :func:`fig_spectra`            ``spectra``: histograms, wave numbers k(t)
+6.4                   :func:`fig_excess_path`        ``excess``: r(Delta r_c), frame intervals
+6.5                   :func:`fig_pair_separation`    ``pairs``: Delta d(t), fits, local slopes
+(beyond: 13.4)        :func:`pair_exponents`         ``exponent``: b over seeds, grouped by mu
+====================  =============================  ============================================
+
+:func:`make_figures` (``figures``) makes them all.  Definitions and the
+choices where the thesis is not explicit are in ``docs/thesis.md``.
 """
 
 from __future__ import annotations
@@ -21,10 +28,37 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .io import read_series, read_snapshot, scan_snapshots
-from .mixing import excess_path_length, fit_power_law, lowest, pair_separation
-from .stats import autocorrelation_2d, bin_grains
+from .mixing import (THESIS_M_PAIRS, THESIS_N_EXCESS, bootstrap_exponent, excess_path_length,
+                     fit_broken_power_law, fit_power_law, interface_roughness, layer_mixing_entropy,
+                     layer_thickness, local_slope, lowest, pair_separation, scaled_count, seed_spread,
+                     time_origin, viscosity_from_options)
+from .stats import autocorrelation_2d, bin_grains, dominant_wavenumber, mean_wavenumber, power_spectrum_x
 
-__all__ = ["velocity_grid", "fig_autocorrelation", "fig_excess_path", "fig_pair_separation", "make_figures"]
+__all__ = [
+    "THESIS_PIXEL",
+    "equal_time_entries",
+    "density_picture",
+    "velocity_grid",
+    "velocity_field",
+    "moving_rows",
+    "cy_line_wavenumber",
+    "fig_sequence",
+    "fig_settled",
+    "settled_measures",
+    "fig_autocorrelation",
+    "fig_spectra",
+    "fig_excess_path",
+    "excess_interval_study",
+    "fig_pair_separation",
+    "pair_analysis",
+    "pair_exponents",
+    "make_figures",
+]
+
+#: the thesis' camera: 512 x 1024 px over the 5 cm x 8 cm cell (m per pixel, x and y)
+THESIS_PIXEL = (0.05 / 512, 0.08 / 1024)
+#: grey levels of the density pictures (figs 6.2, 6.3): white background, grey and black stripes
+WHITE, GREY, BLACK = 255, 150, 0
 
 
 def _plt():
@@ -36,6 +70,190 @@ def _plt():
     return plt
 
 
+def _safe(label: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in label)
+
+
+def _labels(run_dirs, labels):
+    labels = list(labels) if labels else [os.path.basename(os.path.normpath(d)) or d for d in run_dirs]
+    if len(labels) != len(run_dirs):
+        raise ValueError(f"{len(labels)} labels for {len(run_dirs)} runs")
+    return labels
+
+
+def _dump(obj, path):
+    def conv(o):
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        if isinstance(o, (np.floating, np.integer)):
+            return o.item()
+        raise TypeError(type(o))
+
+    with open(path, "w") as fh:
+        json.dump(obj, fh, indent=2, default=conv)
+
+
+# --------------------------------------------------------------------------
+# time steps
+# --------------------------------------------------------------------------
+def equal_time_entries(entries, n: int, t_start: Optional[float] = None, t_end: Optional[float] = None):
+    """The snapshots nearest to n equally spaced times from ``t_start``
+    (default the first snapshot) to ``t_end`` (default the last), as the
+    thesis' sequences ("time progresses in equal time steps").
+
+    ``entries`` from :func:`gritpy.io.scan_snapshots`.  Returns (chosen
+    entries, target times, largest |snapshot time - target|)."""
+    if n < 1:
+        raise ValueError("need at least one time")
+    times = np.array([e[1] for e in entries])
+    t0 = times[0] if t_start is None else float(t_start)
+    t1 = times[-1] if t_end is None else float(t_end)
+    targets = np.linspace(t0, t1, n) if n > 1 else np.array([t0])
+    idx = [int(np.argmin(np.abs(times - tg))) for tg in targets]
+    dev = float(np.max(np.abs(times[idx] - targets)))
+    return [entries[i] for i in idx], targets, dev
+
+
+# --------------------------------------------------------------------------
+# density pictures (figs 5.1, 6.2, 6.3) and the settled pattern (fig 5.2)
+# --------------------------------------------------------------------------
+def density_picture(snap, width: Optional[int] = None, height: Optional[int] = None, supersample: int = 2,
+                    stripes: bool = True, layers_per_stripe: int = 1) -> np.ndarray:
+    """Grey picture of the grains like the thesis' density sequences: white
+    where there is no grain, grains grey or black by layer tag
+    (tag // layers_per_stripe even: grey, odd: black: "the stripes are
+    added artificially to better demonstrate the dynamics", fig. 6.2);
+    ``stripes=False`` draws every grain black.  Default size: the thesis'
+    camera pixel (97.7 x 78.1 um).  Row 0 is the top of the cell."""
+    from .render import Camera, rasterise_labels
+
+    if width is None:
+        width = max(8, int(round(snap.cell_width / THESIS_PIXEL[0])))
+    if height is None:
+        height = max(8, int(round(snap.cell_height / THESIS_PIXEL[1])))
+    cam = Camera.for_snapshot(snap, width, height, "stretch")
+    s = int(supersample)
+    labels = rasterise_labels(cam, snap.position, snap.radius, s)
+    lut = np.full(snap.n + 1, float(BLACK))
+    if stripes:
+        odd = (np.asarray(snap.layer) // max(1, int(layers_per_stripe))) % 2 == 1
+        lut[:-1] = np.where(odd, float(BLACK), float(GREY))
+    lut[-1] = float(WHITE)
+    img = lut[labels]
+    if s > 1:
+        img = img.reshape(height, s, width, s).mean(axis=(1, 3))
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def fig_sequence(run_dirs: Sequence[str], out: str, n: int = 6, t_start: Optional[float] = None,
+                 t_end: Optional[float] = None, labels: Optional[Sequence[str]] = None, stripes: bool = True,
+                 layers_per_stripe: int = 1, supersample: int = 2, dpi: int = 150) -> dict:
+    """Figs 5.1, 6.2, 6.3: one row per run, ``n`` density pictures at equal
+    time steps from ``t_start`` to ``t_end`` (default: the first run's
+    first and last snapshots; the same times in every row).  Axes in cm.
+    Returns the target times and, per run, the snapshot times used."""
+    plt = _plt()
+    labels = _labels(run_dirs, labels)
+    entries = [scan_snapshots(d) for d in run_dirs]
+    t0 = entries[0][0][1] if t_start is None else t_start
+    t1 = entries[0][-1][1] if t_end is None else t_end
+    first = read_snapshot(entries[0][0][2], velocity=False)
+    wcm, hcm = first.cell_width * 100, first.cell_height * 100
+    panel_w = 1.9 * wcm / hcm * 2.2
+    fig, axes = plt.subplots(len(run_dirs), n, figsize=(n * panel_w + 0.8, 2.2 * 2 * len(run_dirs) + 0.3),
+                             squeeze=False)
+    info = dict(targets=None, runs=[])
+    for row, (ent, lab) in enumerate(zip(entries, labels)):
+        chosen, targets, dev = equal_time_entries(ent, n, t0, t1)
+        info["targets"] = targets.tolist()
+        for col, (_, t, p) in enumerate(chosen):
+            snap = read_snapshot(p, velocity=False)
+            img = density_picture(snap, supersample=supersample, stripes=stripes,
+                                  layers_per_stripe=layers_per_stripe)
+            ax = axes[row][col]
+            ax.imshow(img, cmap="gray", vmin=0, vmax=255, extent=(0, snap.cell_width * 100, 0,
+                                                                 snap.cell_height * 100),
+                      interpolation="nearest")
+            ax.tick_params(labelsize=6)
+            if row == 0 or len(run_dirs) > 1:
+                ax.set_title(f"t = {t:.3f} s", fontsize=7)
+            if col == 0:
+                ax.set_ylabel(f"{lab}\ny [cm]", fontsize=7)
+            if row == len(run_dirs) - 1:
+                ax.set_xlabel("x [cm]", fontsize=7)
+        info["runs"].append(dict(run=run_dirs[row], label=lab, times=[c[1] for c in chosen],
+                                 max_time_deviation=dev))
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.93, wspace=0.35, hspace=0.3)
+    fig.savefig(str(out), dpi=dpi)
+    plt.close(fig)
+    return info
+
+
+def settled_measures(run_dir: str, frame: int = -1, box_fraction: float = 0.25, column_diameters: float = 4.0,
+                     snap=None) -> dict:
+    """Mixing measures of one frame (default the last: the settled pattern).
+
+    The box of the mixing entropy is ``box_fraction`` x the mean layer
+    thickness *at the first frame* (the same box at every frame of a run);
+    columns of the interface heights are ``column_diameters`` wide.
+    Returns M (:func:`gritpy.mixing.layer_mixing_entropy`), its standard
+    error, the sorting index, the interface roughness and peak-to-peak
+    range in diameters, and the box and column sizes."""
+    ent = scan_snapshots(run_dir)
+    first = read_snapshot(ent[0][2], velocity=False)
+    s = snap if snap is not None else read_snapshot(ent[frame][2], velocity=False)
+    box = box_fraction * layer_thickness(first.position, first.layer)
+    me = layer_mixing_entropy(s.position, s.layer, s.cell_width, cell_size=box)
+    ir = interface_roughness(s.position, s.layer, s.cell_width, column_diameters * s.grain_diameter,
+                             s.grain_diameter)
+    return dict(time=s.time, M=me["M"], se_M=me["se_M"], box_size_m=box, n_boxes=me["n_boxes"],
+                sorting_index=ir["sorting_index"], roughness_d=ir["roughness"],
+                peak_to_peak_d=ir["peak_to_peak"], column_width_m=ir["column_width"],
+                n_boundaries=ir["n_boundaries"], n_layers=me["n_layers"])
+
+
+def fig_settled(run_dirs: Sequence[str], out: str, labels: Optional[Sequence[str]] = None,
+                colours: bool = False, supersample: int = 2, dpi: int = 150, **measure_kw) -> dict:
+    """Fig. 5.2: the last frame of every run with its layers, and the
+    mixing measures of the first and the last frame in the title:
+    M (0 layers, 1 random), the sorting index S (0 sorted columns, 1 random)
+    and the boundary roughness R in diameters (cusp amplitude).
+    ``colours``: RGB layer colours instead of grey/black stripes."""
+    from .render import render_snapshot
+
+    plt = _plt()
+    labels = _labels(run_dirs, labels)
+    res = []
+    fig, axes = plt.subplots(1, len(run_dirs), figsize=(3.0 * len(run_dirs) + 0.4, 5.2), squeeze=False)
+    for ax, d, lab in zip(axes[0], run_dirs, labels):
+        ent = scan_snapshots(d)
+        last = read_snapshot(ent[-1][2], velocity=False)
+        m1 = settled_measures(d, snap=last, **measure_kw)
+        m0 = settled_measures(d, frame=0, **measure_kw)
+        if colours:
+            img = render_snapshot(last, max(8, int(round(last.cell_width / THESIS_PIXEL[0]))),
+                                  max(8, int(round(last.cell_height / THESIS_PIXEL[1]))), "layers", supersample)
+            ax.imshow(img, extent=(0, last.cell_width * 100, 0, last.cell_height * 100), interpolation="nearest")
+        else:
+            img = density_picture(last, supersample=supersample)
+            ax.imshow(img, cmap="gray", vmin=0, vmax=255, extent=(0, last.cell_width * 100, 0,
+                                                                 last.cell_height * 100),
+                      interpolation="nearest")
+        ax.set_title(f"{lab}, t = {last.time:.3f} s\nM = {m1['M']:.2f} (t=0: {m0['M']:.2f}), "
+                     f"S = {m1['sorting_index']:.2f}\nR = {m1['roughness_d']:.1f} d", fontsize=7)
+        ax.set_xlabel("x [cm]", fontsize=7)
+        ax.tick_params(labelsize=6)
+        res.append(dict(run=d, label=lab, initial=m0, settled=m1))
+    axes[0][0].set_ylabel("y [cm]", fontsize=7)
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.08, top=0.86, wspace=0.35)
+    fig.savefig(str(out), dpi=dpi)
+    plt.close(fig)
+    return dict(runs=res)
+
+
+# --------------------------------------------------------------------------
+# velocity fields and autocorrelation (fig 6.1)
+# --------------------------------------------------------------------------
 def velocity_grid(snap, bin_diameters: float = 2.5):
     """Grain velocities averaged on square bins of ``bin_diameters`` x d.
 
@@ -48,21 +266,137 @@ def velocity_grid(snap, bin_diameters: float = 2.5):
     return mean[..., 0], mean[..., 1], (snap.cell_width / nx, snap.cell_height / ny)
 
 
+def velocity_field(entries, k: int, source: str = "grains", bin_diameters: float = 2.5, civ_stride: int = 2,
+                   civ_supersample: int = 4):
+    """Velocity field of snapshot ``k`` of a run (entries from
+    :func:`gritpy.io.scan_snapshots`), row 0 at the bottom.
+
+    * 'grains': grain velocities averaged on bins of ``bin_diameters`` d;
+    * 'grid': the simulation's node field /fields/grain_velocity (halo
+      average on the 2.5 d lattice, thesis eq. 4.11);
+    * 'civ': CIV (thesis eqs 3.1-3.7) between camera-like pictures of
+      snapshots k and k+1 (tracers, anti-aliased, at the thesis' pixel
+      size), displacements over the time between them; the next snapshot
+      must be one camera interval later (1 ms in air, 20 ms in
+      water/glycerol) for the grains to move the 1-6 px CIV can see.
+
+    Returns (ux, uy, (hx, hy), time) [m/s, m]."""
+    _, t, p = entries[k]
+    if source == "grains":
+        snap = read_snapshot(p)
+        ux, uy, h = velocity_grid(snap, bin_diameters)
+        return ux, uy, h, t
+    if source == "grid":
+        snap = read_snapshot(p, fields=True, velocity=False)
+        f = snap.fields
+        if f is None or "grain_velocity" not in f.data:
+            raise ValueError(f"{p}: no /fields/grain_velocity for source 'grid'")
+        gv = f.data["grain_velocity"]
+        return gv[..., 0], gv[..., 1], tuple(float(x) for x in f.spacing), t
+    if source == "civ":
+        from .civ import civ
+        from .render import Camera, render_snapshot
+
+        k2 = k + 1 if k + 1 < len(entries) else k - 1
+        if k2 < 0:
+            raise ValueError("CIV needs two snapshots")
+        a, b = (k, k2) if k2 > k else (k2, k)
+        sa = read_snapshot(entries[a][2], velocity=False)
+        sb = read_snapshot(entries[b][2], velocity=False)
+        w = max(16, int(round(sa.cell_width / THESIS_PIXEL[0])))
+        hgt = max(16, int(round(sa.cell_height / THESIS_PIXEL[1])))
+        cam = Camera.for_snapshot(sa, w, hgt)
+        ia = render_snapshot(sa, w, hgt, "tracers", civ_supersample)
+        ib = render_snapshot(sb, w, hgt, "tracers", civ_supersample)
+        r = civ(ia, ib, stride=civ_stride)
+        dt = entries[b][1] - entries[a][1]
+        ux = (r.dx_fa * cam.sx / dt)[::-1]
+        uy = (r.dy_fa * cam.sy / dt)[::-1]
+        return ux, uy, (cam.sx * civ_stride, cam.sy * civ_stride), t
+    raise ValueError("velocity source must be grains, grid or civ")
+
+
+def moving_rows(ux, uy, fraction: float = 0.1) -> np.ndarray:
+    """Rows of a velocity field (row 0 at the bottom) between the lowest and
+    the highest row whose mean speed is at least ``fraction`` of the
+    largest row mean: the zone of falling grains and rising bubbles,
+    without the resting packing above and the empty gap below."""
+    sp = np.hypot(np.asarray(ux, dtype=np.float64), np.asarray(uy, dtype=np.float64))
+    with np.errstate(invalid="ignore"):
+        rm = np.array([np.nanmean(r) if np.isfinite(r).any() else np.nan for r in sp])
+    ok = np.isfinite(rm) & (rm >= fraction * np.nanmax(rm)) if np.isfinite(rm).any() and np.nanmax(rm) > 0 \
+        else np.zeros(sp.shape[0], dtype=bool)
+    out = np.zeros(sp.shape[0], dtype=bool)
+    if ok.any():
+        i = np.flatnonzero(ok)
+        out[i[0]:i[-1] + 1] = True
+    return out
+
+
+def cy_line_wavenumber(C: np.ndarray, hx: float, hy: float, band: Optional[float] = None) -> dict:
+    """Wave number of the vertical lines of C_y(d) (fig. 6.1, second rows).
+
+    ``C`` is an :func:`gritpy.stats.autocorrelation_2d` map (centre = zero
+    lag).  The lines run along d_y, so C is averaged over |d_y| <= ``band``
+    (default a quarter of the field height) and symmetrised in d_x; the
+    line spacing lambda is the first maximum at d_x > 0 that follows a
+    minimum (parabolic vertex through the three points around it), and
+    k = 2 pi / lambda.  ``contrast`` = maximum - minimum (no lines: NaN).
+    Eq. 6.1 is not divided by the number of overlapping points, which
+    tapers C by (1 - |d_x| / L) and moves a peak at lambda by about
+    -lambda^2 / (4 pi^2 (L - lambda)); cf. docs/thesis.md."""
+    C = np.asarray(C, dtype=np.float64)
+    ny2, nx2 = C.shape
+    cy, cx = ny2 // 2, nx2 // 2
+    nb = (ny2 // 2) // 4 if band is None else int(round(band / hy))
+    nb = max(0, min(nb, cy))
+    prof = C[cy - nb:cy + nb + 1].mean(axis=0)
+    p = 0.5 * (prof[cx:] + prof[cx::-1])
+    out = dict(k=float("nan"), wavelength=float("nan"), contrast=float("nan"), profile=p, band_rows=nb)
+    imin = None
+    for i in range(1, p.size - 1):
+        if imin is None:
+            if p[i] < p[i - 1] and p[i] <= p[i + 1]:
+                imin = i
+        elif p[i] > p[i - 1] and p[i] >= p[i + 1] and p[i] > p[imin]:
+            den = p[i - 1] - 2 * p[i] + p[i + 1]
+            dl = 0.5 * (p[i - 1] - p[i + 1]) / den if den < 0 else 0.0
+            lam = (i + float(np.clip(dl, -0.5, 0.5))) * hx
+            out.update(k=2 * np.pi / lam, wavelength=lam, contrast=float(p[i] - p[imin]))
+            break
+    return out
+
+
 def fig_autocorrelation(run_dir: str, out: str, n_times: int = 5, bin_diameters: float = 2.5,
-                        max_lag: Optional[float] = None, label: Optional[str] = None) -> dict:
-    """Fig. 6.1 analogue for one run.  ``max_lag`` [m] limits the plotted
-    lags (default: half the cell width).  Returns the times used."""
+                        max_lag: Optional[float] = None, label: Optional[str] = None, source: str = "grains",
+                        t_start: Optional[float] = None, t_end: Optional[float] = None, zone: str = "all") -> dict:
+    """Fig. 6.1 for one run: C_x (top row) and C_y (bottom row) of eq. 6.1 at
+    ``n_times`` equal time steps (the steps of :func:`fig_sequence` with the
+    same arguments), velocity from ``source`` (:func:`velocity_field`);
+    ``max_lag`` [m] limits the plotted lags (default half the cell width).
+    ``zone``: 'all' (eq. 6.1 over the whole field, default) or 'moving'
+    (only the rows of :func:`moving_rows`: in a small cell the contrast
+    between the falling layer and the resting packing otherwise fills C_y
+    with a horizontal band).  Returns the times and, per time, the wave
+    number and spacing of the vertical lines in C_y (:func:`cy_line_wavenumber`)."""
     plt = _plt()
     entries = scan_snapshots(run_dir)
-    k = np.unique(np.rint(np.linspace(0, len(entries) - 1, min(n_times, len(entries)))).astype(int))
-    chosen = [entries[i] for i in k]
+    chosen, targets, dev = equal_time_entries(entries, n_times, t_start, t_end)
+    index = {e[2]: i for i, e in enumerate(entries)}
     fig, axes = plt.subplots(2, len(chosen), figsize=(2.2 * len(chosen) + 1.0, 4.6), squeeze=False)
-    times = []
+    res = dict(source=source, zone=zone, times=[], lines=[], max_time_deviation=dev, bin_diameters=bin_diameters)
     im = None
     for col, (_, t, p) in enumerate(chosen):
-        snap = read_snapshot(p)
-        ux, uy, (hx, hy) = velocity_grid(snap, bin_diameters)
-        lag = 0.5 * snap.cell_width if max_lag is None else max_lag
+        ux, uy, (hx, hy), _ = velocity_field(entries, index[p], source, bin_diameters)
+        if zone == "moving":
+            rows = moving_rows(ux, uy)
+            if rows.any():
+                ux, uy = ux[rows], uy[rows]
+        elif zone != "all":
+            raise ValueError("zone must be all or moving")
+        ncell = read_snapshot(p, velocity=False)
+        lag = 0.5 * ncell.cell_width if max_lag is None else max_lag
+        line = None
         for row, (u, name) in enumerate(((ux, "C_x"), (uy, "C_y"))):
             ax = axes[row][col]
             try:
@@ -74,103 +408,366 @@ def fig_autocorrelation(run_dir: str, out: str, n_times: int = 5, bin_diameters:
                 continue
             ny, nx = u.shape
             ext = (-(nx - 1) * hx * 100, (nx - 1) * hx * 100, -(ny - 1) * hy * 100, (ny - 1) * hy * 100)
-            im = ax.imshow(C, origin="lower", extent=ext, cmap="RdBu_r", vmin=-1, vmax=1,
-                           interpolation="nearest")
+            im = ax.imshow(C, origin="lower", extent=ext, cmap="RdBu_r", vmin=-1, vmax=1, interpolation="nearest")
             ax.set_xlim(-lag * 100, lag * 100)
             ax.set_ylim(-lag * 100, lag * 100)
             ax.tick_params(labelsize=6)
+            if row == 1:
+                line = cy_line_wavenumber(C, hx, hy)
+                if np.isfinite(line["wavelength"]):
+                    for s in (-1, 1):
+                        ax.axvline(s * line["wavelength"] * 100, color="k", lw=0.5, ls=":")
             if row == 0:
                 ax.set_title(f"t = {t:.3f} s", fontsize=8)
             if col == 0:
                 ax.set_ylabel(f"${name[0]}_{name[2]}$   d_y [cm]", fontsize=8)
             if row == 1:
                 ax.set_xlabel("d_x [cm]", fontsize=8)
-        times.append(t)
+        res["times"].append(t)
+        res["lines"].append(None if line is None else dict(k=line["k"], wavelength=line["wavelength"],
+                                                            contrast=line["contrast"]))
     if im is not None:
         fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8)
-    fig.suptitle(f"velocity autocorrelation (eq. 6.1){' - ' + label if label else ''}", fontsize=9)
+    fig.suptitle(f"velocity autocorrelation (eq. 6.1), {source}{' - ' + label if label else ''}", fontsize=9)
     fig.savefig(str(out), dpi=130)
     plt.close(fig)
-    return dict(times=times, bin_diameters=bin_diameters)
+    return res
+
+
+# --------------------------------------------------------------------------
+# velocity histograms and wave numbers (chapter 6 introduction)
+# --------------------------------------------------------------------------
+def fig_spectra(run_dirs: Sequence[str], out: str, n_times: int = 5, bin_diameters: float = 2.5,
+                labels: Optional[Sequence[str]] = None, bins: int = 60, ymin: Optional[float] = None,
+                ymax: Optional[float] = None, t_start: Optional[float] = None, t_end: Optional[float] = None) -> dict:
+    """Velocity histograms (v_x, v_y of all grains) at equal time steps and
+    the wave numbers of the density (area fraction) and velocity fields
+    (u_x, u_y) against time.  Fields are binned at ``bin_diameters`` d; the
+    x-spectrum is averaged over rows (``ymin``..``ymax`` [m] if given);
+    k_dom is its largest peak at k > 0, k_mean = sum k P / sum P over
+    k > 0 (:func:`gritpy.stats.mean_wavenumber`), which follows the
+    coarsening more smoothly."""
+    from .stats import area_fraction, velocity_histogram
+
+    plt = _plt()
+    labels = _labels(run_dirs, labels)
+    fig, axes = plt.subplots(len(run_dirs), 3, figsize=(11, 3.0 * len(run_dirs)), squeeze=False)
+    res = []
+    for row, (d, lab) in enumerate(zip(run_dirs, labels)):
+        entries = scan_snapshots(d)
+        chosen, targets, dev = equal_time_entries(entries, n_times, t_start, t_end)
+        rr = dict(run=d, label=lab, times=[], vx_std=[], vy_std=[], vy_mean=[], k={})
+        for name in ("density", "ux", "uy"):
+            rr["k"][name] = dict(dominant=[], mean=[])
+        vmax = 0.0
+        snaps = [read_snapshot(p) for _, _, p in chosen]
+        for s in snaps:
+            if s.n:
+                vmax = max(vmax, float(np.max(np.abs(s.velocity))))
+        vmax = vmax if vmax > 0 else 1.0
+        for s in snaps:
+            hist = velocity_histogram(s.velocity, bins=bins, vrange=(-vmax, vmax))
+            c = 0.5 * (hist["edges"][1:] + hist["edges"][:-1])
+            axes[row][0].semilogy(c, np.where(hist["vx"] > 0, hist["vx"], np.nan), lw=0.8, label=f"{s.time:.3f} s")
+            axes[row][1].semilogy(c, np.where(hist["vy"] > 0, hist["vy"], np.nan), lw=0.8, label=f"{s.time:.3f} s")
+            ux, uy, (hx, hy) = velocity_grid(s, bin_diameters)
+            ny, nx = ux.shape
+            phi = area_fraction(s.position, s.radius, s.cell_width, s.cell_height, nx, ny)
+            yc = (np.arange(ny) + 0.5) * hy
+            rows = np.ones(ny, dtype=bool)
+            if ymin is not None:
+                rows &= yc >= ymin
+            if ymax is not None:
+                rows &= yc <= ymax
+            for name, f in (("density", phi), ("ux", ux), ("uy", uy)):
+                try:
+                    k, P = power_spectrum_x(f[rows], hx)
+                    kd, _ = dominant_wavenumber(k, P)
+                    km = mean_wavenumber(k, P)
+                except ValueError:
+                    kd = km = float("nan")
+                if not (np.isfinite(P[1:]).any() and np.nansum(P[1:]) > 0):
+                    kd = km = float("nan")
+                rr["k"][name]["dominant"].append(kd)
+                rr["k"][name]["mean"].append(km)
+            rr["times"].append(s.time)
+            rr["vx_std"].append(float(hist["std"][0]))
+            rr["vy_std"].append(float(hist["std"][1]))
+            rr["vy_mean"].append(float(hist["mean"][1]))
+        for j, comp in enumerate(("v_x", "v_y")):
+            axes[row][j].set_xlabel(f"${comp}$ [m/s]", fontsize=8)
+            axes[row][j].set_ylabel(f"{lab}\nprobability density", fontsize=8)
+            axes[row][j].legend(fontsize=6)
+        ax = axes[row][2]
+        for name, st in (("density", "o-"), ("ux", "s-"), ("uy", "^-")):
+            ax.plot(rr["times"], rr["k"][name]["mean"], st, ms=3, lw=0.8, label=f"{name} (mean k)")
+            ax.plot(rr["times"], rr["k"][name]["dominant"], st, ms=3, lw=0.4, alpha=0.4, label=f"{name} (peak)")
+        ax.set_xlabel("t [s]", fontsize=8)
+        ax.set_ylabel("k [rad/m]", fontsize=8)
+        ax.legend(fontsize=5)
+        rr["max_time_deviation"] = dev
+        res.append(rr)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.12, top=0.95, wspace=0.3, hspace=0.35)
+    fig.savefig(str(out), dpi=130)
+    plt.close(fig)
+    return dict(bin_diameters=bin_diameters, runs=res)
+
+
+# --------------------------------------------------------------------------
+# excess path length (fig 6.4)
+# --------------------------------------------------------------------------
+def _first_snapshot(run_dir):
+    return read_snapshot(scan_snapshots(run_dir)[0][2], velocity=False)
 
 
 def _mixing_series(run_dir: str, n_lowest: int, every: int = 1):
-    first = read_snapshot(scan_snapshots(run_dir)[0][2], velocity=False)
+    """The n_lowest lowest grains (at the first frame) of every frame,
+    sorted by their initial height."""
+    first = _first_snapshot(run_dir)
     sel = lowest(first.position, n_lowest)
     return read_series(run_dir, velocity=False, grains=sel, every=every)
 
 
-def fig_excess_path(results: Sequence[dict], labels: Sequence[str], out: str):
-    """Fig. 6.4 analogue: excess path length vs centre-of-mass drop [cm]."""
+def excess_interval_study(series, n: int, intervals: Sequence[Optional[float]]) -> list:
+    """Eq. 6.2 for several frame intervals (subsampled frames): per interval
+    the interval, frames used, final drop and final excess, and the curves.
+    The series is first cut at the last multiple of the largest interval,
+    so that every interval ends at the same frame and the finals compare."""
+    t = series.times
+    big = max([iv for iv in intervals if iv] or [0.0])
+    nt = t.size
+    if big > 0:
+        t_last = t[0] + np.floor((t[-1] - t[0]) / big + 1e-6) * big
+        nt = int(np.argmin(np.abs(t - t_last))) + 1
+    out = []
+    for iv in intervals:
+        r = excess_path_length(t[:nt], series.position[:nt, :n], n=n, radius=series.radius[:n],
+                               frame_interval=iv)
+        out.append(dict(interval=r["interval"], requested=iv, frames=int(r["frames"].size),
+                        final_time=float(r["t"][-1]), final_drop=float(r["drop"][-1]),
+                        final_excess=float(r["excess"][-1]),
+                        drop=r["drop"], excess=r["excess"]))
+    return out
+
+
+def default_intervals(times) -> list:
+    """Frame intervals worth comparing: every frame, the thesis' camera
+    intervals (1 ms air, 20 ms water/glycerol) and 2, 5, 10 x the output
+    interval, those at least the output interval and at most a third of
+    the run, sorted."""
+    t = np.asarray(times)
+    if t.size < 2:
+        return [None]
+    dt = float(f"{float(np.median(np.diff(t))):.3g}")  # the nominal output interval
+    span = t[-1] - t[0]
+    cand = {float(f"{dt * k:.3g}") for k in (2, 5, 10)} | {1e-3, 2e-2}
+    ivs = sorted(c for c in cand if c > dt * (1 + 1e-3) and c <= span / 3 * (1 + 1e-6))
+    return [None] + ivs
+
+
+def fig_excess_path(run_dirs: Sequence[str], out: str, n=None, labels: Optional[Sequence[str]] = None,
+                    frame_interval: Optional[float] = None, intervals: Optional[Sequence[float]] = None,
+                    every: int = 1) -> dict:
+    """Fig. 6.4: excess path length r against the centre-of-mass drop
+    Delta r_c of the N lowest grains (eq. 6.2), one curve per run, with the
+    path summed over frames ``frame_interval`` apart (default every
+    frame).  ``n``: grain count spec (:func:`gritpy.mixing.scaled_count`;
+    default the thesis' 8000 of 180 000).  A second panel shows, for the
+    first run, r(Delta r_c) for several frame intervals (``intervals``,
+    default :func:`default_intervals`): eq. 6.2 depends on the interval.
+    Returns counts, finals and the interval study."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(4.5, 3.5))
-    for r, lab in zip(results, labels):
-        ax.plot(r["drop"] * 100, r["excess"] * 100, label=lab)
-    ax.set_xlabel(r"$\Delta r_c$ [cm]")
-    ax.set_ylabel("excess path length r [cm]")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
+    labels = _labels(run_dirs, labels)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    res = dict(runs=[], frame_interval=frame_interval)
+    for i, (d, lab) in enumerate(zip(run_dirs, labels)):
+        first = _first_snapshot(d)
+        cn = scaled_count(n, first.n, THESIS_N_EXCESS, cell_width=first.cell_width)
+        ser = _mixing_series(d, cn.count, every)
+        ex = excess_path_length(ser.times, ser.position, n=cn.count, radius=ser.radius,
+                                frame_interval=frame_interval)
+        axes[0].plot(ex["drop"] * 100, ex["excess"] * 100, label=lab)
+        info = dict(run=d, label=lab, count=cn.as_dict(), count_text=cn.describe("excess path"),
+                    interval=ex["interval"], frames=int(ex["frames"].size), final_drop=float(ex["drop"][-1]),
+                    final_excess=float(ex["excess"][-1]))
+        if i == 0:
+            ivs = default_intervals(ser.times) if intervals is None else list(intervals)
+            study = excess_interval_study(ser, cn.count, ivs)
+            for s in study:
+                axes[1].plot(s["drop"] * 100, s["excess"] * 100, label=f"every {s['interval'] * 1e3:.3g} ms "
+                                                                        f"({s['frames']} frames)")
+            axes[1].set_title(f"{lab}: frame interval", fontsize=8)
+            info["interval_study"] = [{k: v for k, v in s.items() if k not in ("drop", "excess")} for s in study]
+        res["runs"].append(info)
+    for ax in axes:
+        ax.set_xlabel(r"$\Delta r_c$ [cm]")
+        ax.set_ylabel("excess path length r [cm]")
+        ax.legend(fontsize=6)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.14, top=0.92, wspace=0.25)
     fig.savefig(str(out), dpi=130)
     plt.close(fig)
+    return res
 
 
-def fig_pair_separation(results: Sequence[dict], fits: Sequence, labels: Sequence[str], out: str):
-    """Fig. 6.5 analogue: Delta d(t) log-log with power-law fits."""
+# --------------------------------------------------------------------------
+# pair separation (fig 6.5) and the exponent over seeds
+# --------------------------------------------------------------------------
+def pair_analysis(run_dir: str, m=None, kind: str = "mean", fit_tmin: Optional[float] = None,
+                  fit_tmax: Optional[float] = None, origin="release", every: int = 1, bootstrap: int = 200,
+                  frame_interval: Optional[float] = None) -> dict:
+    """Delta d(t) of one run in all three readings, with fits.
+
+    ``m``: grain count spec (default the thesis' 600 of 180 000);
+    ``origin``: the time origin (:func:`gritpy.mixing.time_origin`);
+    the fit window defaults to the last decade before the stop,
+    [t_end / 10, t_end] (t from the origin); fits of every reading over
+    that window, a two-segment fit over all t > 0 (early and late
+    exponents, crossover time) and a block bootstrap of the chosen
+    reading's b (``bootstrap`` draws; 0: none).  Returns a dict (arrays
+    t, dd_* and local slopes included)."""
+    first = _first_snapshot(run_dir)
+    cm = scaled_count(m, first.n, THESIS_M_PAIRS, cell_width=first.cell_width)
+    ser = _mixing_series(run_dir, cm.count, every)
+    times, pos = ser.times, ser.position
+    if frame_interval:
+        from .mixing import subsample_frames
+
+        fr = subsample_frames(times, frame_interval)
+        times, pos = times[fr], pos[fr]
+    ps = pair_separation(times, pos, m=cm.count, diameter=ser.grain_diameter, kind=kind)
+    t0 = time_origin(ps["t"], pos[:ps["n_frames_used"]], origin, diameter=ser.grain_diameter)
+    t = ps["t"] - t0
+    pos_t = t[t > 0]
+    if pos_t.size < 3:
+        raise ValueError(f"{run_dir}: fewer than 3 frames after the time origin before the stop")
+    t_end = float(pos_t.max())
+    tmin = t_end / 10 if fit_tmin is None else fit_tmin
+    tmax = t_end if fit_tmax is None else fit_tmax
+    fits, broken, slopes = {}, {}, {}
+    for k, key in (("mean", "dd_mean"), ("vector", "dd_vector"), ("mean-change", "dd_change")):
+        try:
+            fits[k] = fit_power_law(t, ps[key], tmin, tmax).as_dict()
+        except ValueError as exc:
+            fits[k] = dict(error=str(exc))
+        try:
+            broken[k] = fit_broken_power_law(t, ps[key]).as_dict()
+        except ValueError as exc:
+            broken[k] = dict(error=str(exc))
+        slopes[k] = local_slope(t, ps[key])
+    boot = None
+    if bootstrap:
+        try:
+            boot = bootstrap_exponent(ps, t, kind, tmin, tmax, n_boot=bootstrap)
+        except ValueError as exc:
+            boot = dict(error=str(exc))
+    return dict(run=run_dir, kind=ps["kind"], count=cm.as_dict(), count_text=cm.describe("pair separation"),
+                n_total=first.n, n_pairs=ps["n_pairs"], r0_mean=ps["r0_mean"], diameter=ser.grain_diameter,
+                frames=ps["n_frames_used"], stop_time=ps["stop_time"], origin=origin, t0=t0,
+                fit_window=[tmin, tmax], fits=fits, broken=broken, bootstrap=boot,
+                viscosity=viscosity_from_options(ser.options), t=t, dd_mean=ps["dd_mean"],
+                dd_vector=ps["dd_vector"], dd_change=ps["dd_change"], local_slope=slopes)
+
+
+def fig_pair_separation(run_dirs: Sequence[str], out: str, labels: Optional[Sequence[str]] = None,
+                        **kw) -> dict:
+    """Fig. 6.5: Delta d(t) on log-log axes for every run, one panel per
+    reading (the thesis' <|r_ij|>, the change of the pair vector, the
+    change of the mean distance), with the power law a t^b fitted over
+    the window (solid) and a fourth panel of local slopes d ln Delta d /
+    d ln t.  Keyword arguments go to :func:`pair_analysis`."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(4.5, 3.5))
-    for r, f, lab in zip(results, fits, labels):
-        ok = (r["t"] > 0) & (r["dd"] > 0)
-        line, = ax.loglog(r["t"][ok], r["dd"][ok] * 100, ".", ms=3, label=lab)
-        if f is not None:
-            tt = np.geomspace(f.tmin, f.tmax, 50)
-            ax.loglog(tt, f(tt) * 100, "-", color=line.get_color(), lw=1,
-                      label=f"fit b = {f.b:.2f} ± {f.se_b:.2f}")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel(r"$\Delta d$ [cm]")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
+    labels = _labels(run_dirs, labels)
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.8))
+    titles = {"mean": r"$\langle|r_{ij}(t)|\rangle$ (thesis)", "vector": r"$\langle|r_{ij}(t)-r_{ij}(0)|\rangle$",
+              "mean-change": r"$\langle|r_{ij}(t)|\rangle-\langle|r_{ij}(0)|\rangle$"}
+    res = []
+    for d, lab in zip(run_dirs, labels):
+        a = pair_analysis(d, **kw)
+        t = a["t"]
+        ok = t > 0
+        for ax, (k, key) in zip(axes, (("mean", "dd_mean"), ("vector", "dd_vector"), ("mean-change", "dd_change"))):
+            y = a[key]
+            good = ok & (y > 0)
+            line, = ax.loglog(t[good], y[good] * 100, ".", ms=3, label=lab)
+            f = a["fits"][k]
+            if "b" in f:
+                tt = np.geomspace(f["tmin"], f["tmax"], 30)
+                ax.loglog(tt, f["a"] * tt ** f["b"] * 100, "-", color=line.get_color(), lw=1,
+                          label=f"b = {f['b']:.2f} ± {f['se_b']:.2f} [{f['tmin'] * 1e3:.3g}, {f['tmax'] * 1e3:.3g}] ms")
+            ax.set_title(titles[k], fontsize=8)
+            ax.set_xlabel("t [s]")
+            axes[3].semilogx(t[ok], a["local_slope"][k][ok], lw=0.8, color=line.get_color(),
+                             ls={"mean": "-", "vector": "--", "mean-change": ":"}[k])
+        res.append({k: v for k, v in a.items() if k not in ("t", "dd_mean", "dd_vector", "dd_change",
+                                                            "local_slope")})
+    axes[0].set_ylabel(r"$\Delta d$ [cm]")
+    for ax in axes[:3]:
+        ax.legend(fontsize=5)
+    axes[3].set_ylabel("local slope (solid: thesis, dashed: vector, dotted: change)", fontsize=7)
+    axes[3].set_xlabel("t [s]")
+    for b in (0.5, 1.0, 1.5):
+        axes[3].axhline(b, color="grey", lw=0.5)
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.13, top=0.92, wspace=0.25)
     fig.savefig(str(out), dpi=130)
     plt.close(fig)
+    return dict(runs=res)
 
 
-def make_figures(run_dirs: Sequence[str], outdir: str, n_lowest: int = 8000, pairs_m: int = 600,
+def pair_exponents(run_dirs: Sequence[str], kind: str = "mean", group_by: str = "viscosity", **kw) -> dict:
+    """The pair-separation exponent b of several runs (seeds), grouped by
+    viscosity (from each run's -fluid_viscosity; ``group_by='none'``: one
+    group): per group the mean, the sample standard deviation over the
+    seeds and the standard error of the mean (:func:`gritpy.mixing.seed_spread`),
+    and per run b, its residual standard error, its block-bootstrap
+    standard error and the fit window.  Keyword arguments go to
+    :func:`pair_analysis` (fit window, counts, origin)."""
+    kw.setdefault("bootstrap", 100)
+    runs = []
+    for d in run_dirs:
+        a = pair_analysis(d, kind=kind, **kw)
+        f = a["fits"][a["kind"]]
+        runs.append(dict(run=d, viscosity=a["viscosity"], b=f.get("b"), se_b=f.get("se_b"),
+                         bootstrap_se=(a["bootstrap"] or {}).get("se"), fit_window=a["fit_window"],
+                         n_pairs=a["n_pairs"], count=a["count"]["count"], broken=a["broken"][a["kind"]]))
+    groups = {}
+    for r in runs:
+        key = "all" if group_by == "none" else (r["viscosity"] if r["viscosity"] is not None else "unknown")
+        groups.setdefault(key, []).append(r)
+    out = []
+    for key, rs in groups.items():
+        sp = seed_spread([r["b"] for r in rs])
+        sp1 = seed_spread([r["broken"].get("b1") for r in rs])
+        sp2 = seed_spread([r["broken"].get("b2") for r in rs])
+        out.append(dict(viscosity=key, b=sp, b_early=sp1, b_late=sp2, runs=[r["run"] for r in rs]))
+    out.sort(key=lambda g: (isinstance(g["viscosity"], str), g["viscosity"] if not isinstance(g["viscosity"], str) else 0))
+    return dict(kind=kind, groups=out, runs=runs)
+
+
+# --------------------------------------------------------------------------
+def make_figures(run_dirs: Sequence[str], outdir: str, n_lowest=None, pairs_m=None,
                  fit_tmin: Optional[float] = None, fit_tmax: Optional[float] = None,
                  n_times: int = 5, bin_diameters: float = 2.5, every: int = 1,
-                 labels: Optional[Sequence[str]] = None, kind: str = "vector") -> dict:
-    """All three figures for the given runs; returns the summary dict (also
-    written to ``outdir/figures.json``)."""
+                 labels: Optional[Sequence[str]] = None, kind: str = "mean", source: str = "grains",
+                 frame_interval: Optional[float] = None, origin="release") -> dict:
+    """All the figures for the given runs into ``outdir``: sequence.png,
+    settled.png, autocorr_<run>.png, spectra.png, excess_path.png,
+    pair_separation.png and figures.json (the numbers).  Counts: specs of
+    :func:`gritpy.mixing.scaled_count` (default the thesis' fractions)."""
     os.makedirs(outdir, exist_ok=True)
-    labels = list(labels) if labels else [os.path.basename(os.path.normpath(d)) or d for d in run_dirs]
-    if len(labels) != len(run_dirs):
-        raise ValueError(f"{len(labels)} labels for {len(run_dirs)} runs")
-    summary = dict(runs=[])
-    excess, pairs, fits = [], [], []
-    for d, lab in zip(run_dirs, labels):
-        safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in lab)
-        info = dict(run=d, label=lab)
-        info["autocorrelation"] = fig_autocorrelation(d, os.path.join(outdir, f"autocorr_{safe}.png"),
-                                                      n_times, bin_diameters, label=lab)
-        ser = _mixing_series(d, max(n_lowest, pairs_m), every)
-        # the series holds the max(N, M) lowest grains sorted by height
-        ex = excess_path_length(ser.times, ser.position[:, :n_lowest], n=n_lowest,
-                                radius=ser.radius[:n_lowest])
-        ps = pair_separation(ser.times, ser.position, m=pairs_m, diameter=ser.grain_diameter, kind=kind)
-        try:
-            fit = fit_power_law(ps["t"] - ser.times[0], ps["dd"], fit_tmin, fit_tmax)
-        except ValueError as exc:
-            fit = None
-            info["fit_error"] = str(exc)
-        ps["t"] = ps["t"] - ser.times[0]
-        excess.append(ex)
-        pairs.append(ps)
-        fits.append(fit)
-        info.update(n_lowest=int(ex["grains"].size), final_drop=float(ex["drop"][-1]),
-                    final_excess=float(ex["excess"][-1]), n_pairs=ps["n_pairs"],
-                    pair_frames=ps["n_frames_used"], pair_stop_time=ps["stop_time"],
-                    fit=None if fit is None else fit.as_dict())
-        summary["runs"].append(info)
-    fig_excess_path(excess, labels, os.path.join(outdir, "excess_path.png"))
-    fig_pair_separation(pairs, fits, labels, os.path.join(outdir, "pair_separation.png"))
-    with open(os.path.join(outdir, "figures.json"), "w") as fh:
-        json.dump(summary, fh, indent=2)
+    labels = _labels(run_dirs, labels)
+    summary = dict(runs=run_dirs, labels=labels)
+    summary["sequence"] = fig_sequence(run_dirs, os.path.join(outdir, "sequence.png"), n=n_times, labels=labels)
+    summary["settled"] = fig_settled(run_dirs, os.path.join(outdir, "settled.png"), labels=labels)
+    summary["autocorrelation"] = [
+        fig_autocorrelation(d, os.path.join(outdir, f"autocorr_{_safe(lab)}.png"), n_times, bin_diameters,
+                            label=lab, source=source)
+        for d, lab in zip(run_dirs, labels)]
+    summary["spectra"] = fig_spectra(run_dirs, os.path.join(outdir, "spectra.png"), n_times, bin_diameters,
+                                     labels=labels)
+    summary["excess"] = fig_excess_path(run_dirs, os.path.join(outdir, "excess_path.png"), n=n_lowest,
+                                        labels=labels, frame_interval=frame_interval, every=every)
+    summary["pairs"] = fig_pair_separation(run_dirs, os.path.join(outdir, "pair_separation.png"), labels=labels,
+                                           m=pairs_m, kind=kind, fit_tmin=fit_tmin, fit_tmax=fit_tmax,
+                                           every=every, origin=origin)
+    _dump(summary, os.path.join(outdir, "figures.json"))
     return summary

@@ -1,95 +1,251 @@
-"""Figures and the analysis subcommands on synthetic grit-format runs."""
+"""The thesis figures (figures.py) and their subcommands on synthetic grit-format runs."""
 
 import json
 import os
 import subprocess
 import sys
 
+import h5py
 import numpy as np
 import pytest
 
-from gritpy.figures import make_figures, velocity_grid
-from gritpy.io import read_snapshot
-from gritpy.synthetic import write_run
+from gritpy.figures import (cy_line_wavenumber, density_picture, equal_time_entries, make_figures, moving_rows,
+                            pair_exponents, velocity_grid)
+from gritpy.io import read_snapshot, scan_snapshots
+from gritpy.stats import autocorrelation_2d
+from gritpy.synthetic import gaussian_displacements, velocity_stripes, write_run
 
 PYDIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 D = 140e-6
 
 
-def _power_run(path, b, seed):
-    """Grains move by c_i t^b from a packing 1 cm above the bottom: pair
-    separation exactly proportional to t^b."""
-    rng = np.random.default_rng(seed)
-    times = np.concatenate([[0.0], np.geomspace(1e-3, 2e-2, 12)])
+def _set_options(run, options):
+    for _, _, p in scan_snapshots(str(run)):
+        with h5py.File(p, "r+") as h5:
+            h5.attrs["options"] = options
+
+
+def _finger_run(path, seed=0, times=None):
+    """A layered packing (layers of 10 d) in a 0.75 x 1.5 cm cell, 1 cm of
+    grains above a 0.5 cm gap, falling from rest with an x-dependent
+    acceleration (fingers of wavelength 2.5 mm) plus Brownian jitter."""
+    times = np.linspace(0.0, 0.02, 11) if times is None else times
+    lam = 2.5e-3
 
     def traj(p0, tt):
-        c = rng.normal(0.0, 2e-3, p0.shape) + np.array([0.0, -5e-3])
-        return p0[None] + (tt ** b)[:, None, None] * c[None]
+        acc = 9.81 * (1 + 0.3 * np.cos(2 * np.pi * p0[:, 0] / lam))
+        p = p0[None] + gaussian_displacements(p0.shape[0], tt, "diffusive", 2e-4, seed=seed)
+        p[..., 1] -= 0.5 * acc[None] * tt[:, None] ** 2
+        p[..., 0] = np.clip(p[..., 0], 0.0, 0.0075)
+        return p
 
-    write_run(str(path), traj, times, bottom=0.01, with_fields=True, seed=seed)
+    write_run(str(path), traj, times, cell_width=0.0075, cell_height=0.015, bottom=0.005, seed=seed,
+              with_fields=True, layer_thickness=10 * D)
 
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("runs")
-    _power_run(base / "ballistic", 1.0, 1)
-    _power_run(base / "diffusive", 0.5, 2)
+    _finger_run(base / "fingers", seed=1)
     return base
+
+
+def test_equal_time_entries():
+    entries = [(10 * k, 0.001 * k + (1e-5 if k % 3 == 0 else 0.0), f"s{k}") for k in range(21)]
+    chosen, targets, dev = equal_time_entries(entries, 5)
+    assert [c[2] for c in chosen] == ["s0", "s5", "s10", "s15", "s20"]
+    np.testing.assert_allclose(targets, np.linspace(1e-5, 0.020, 5), rtol=1e-12)  # first to last snapshot
+    assert dev == pytest.approx(max(abs(0.001 * k + (1e-5 if k % 3 == 0 else 0) - tg)
+                                    for k, tg in zip((0, 5, 10, 15, 20), targets)))
+    chosen, targets, _ = equal_time_entries(entries, 3, t_start=0.004, t_end=0.008)
+    assert [c[2] for c in chosen] == ["s4", "s6", "s8"]
+
+
+def test_density_picture_stripes(runs):
+    """Grey for even layer tags, black for odd, white where no grain
+    (supersample 1: only the three levels), at the thesis' pixel size."""
+    snap = read_snapshot(str(runs / "fingers" / "snap_00000.h5"), velocity=False)
+    img = density_picture(snap, supersample=1)
+    assert img.shape == (round(0.015 / (0.08 / 1024)), round(0.0075 / (0.05 / 512)))
+    assert set(np.unique(img).tolist()) == {0, 150, 255}
+    # the empty gap below 5 mm is white; a grain centre has its layer's level
+    assert np.all(img[-int(0.004 / (0.08 / 1024)):] == 255)
+    from gritpy.render import Camera
+
+    cam = Camera.for_snapshot(snap, img.shape[1], img.shape[0])
+    col, row = cam.to_pixel(snap.position[:, 0], snap.position[:, 1])
+    c, r = col.astype(int), row.astype(int)
+    lev = img[np.clip(r, 0, img.shape[0] - 1), np.clip(c, 0, img.shape[1] - 1)]
+    expect = np.where(snap.layer % 2 == 1, 0, 150)
+    assert np.mean(lev == expect) > 0.9  # the rest: neighbours drawn over the centre pixel
+    assert set(np.unique(density_picture(snap, supersample=1, stripes=False)).tolist()) == {0, 255}
+
+
+def test_cy_line_wavenumber_and_coarsening():
+    """u_y = cos(2 pi x / lam) (+ noise) on a 96 x 64 grid of unit spacing.
+    Eq. 6.1's (1 - d/L) taper moves the peak by -lam^2 / (4 pi^2 (L - lam))
+    and the finite sum adds an edge term whose slope moves it by at most
+    (1 + k / |sin k|) / ((L - lam) k^2); noise-free estimates must lie
+    within the sum of the two.  With noise of the amplitude's size the
+    line must still be found within one grid spacing.  A coarsening
+    sequence lam = 8, 12, 16, 24 gives decreasing k."""
+    nx, ny = 96, 64
+    ks = []
+    for lam in (8.0, 12.0, 16.0, 24.0):
+        k = 2 * np.pi / lam
+        for phase in (0.0, 1.0):
+            _, uy = velocity_stripes(nx, ny, lam, 1.0, phase=phase)
+            r = cy_line_wavenumber(autocorrelation_2d(uy), 1.0, 1.0)
+            tol = lam ** 2 / (4 * np.pi ** 2 * (nx - lam)) + (1 + k / abs(np.sin(k))) / ((nx - lam) * k ** 2)
+            assert abs(r["wavelength"] - lam) <= tol, (lam, phase, r["wavelength"], tol)
+            assert r["contrast"] > 1.0  # from about -1 to about +1
+        _, uy = velocity_stripes(nx, ny, lam, 1.0, noise=1.0, seed=int(lam))
+        r = cy_line_wavenumber(autocorrelation_2d(uy), 1.0, 1.0)
+        assert abs(r["wavelength"] - lam) <= 1.0, (lam, r["wavelength"])
+        ks.append(r["k"])
+    assert all(a > b for a, b in zip(ks, ks[1:]))
+    # white noise: no lines above the noise, or a meaningless short one; a constant row band gives none
+    _, uy = velocity_stripes(nx, ny, 1e9, 0.0, noise=1.0, seed=3)
+    r = cy_line_wavenumber(autocorrelation_2d(uy), 1.0, 1.0)
+    assert not np.isfinite(r["k"]) or r["contrast"] < 0.2
+
+
+def test_moving_rows():
+    uy = np.zeros((10, 4))
+    uy[2:5] = -1.0
+    uy[3, 1] = np.nan
+    rows = moving_rows(np.zeros_like(uy), uy)
+    assert rows.tolist() == [False, False, True, True, True, False, False, False, False, False]
+
+
+def test_velocity_grid_bins_grain_velocities(runs):
+    snap = read_snapshot(str(runs / "fingers" / "snap_00003.h5"))
+    ux, uy, (hx, hy) = velocity_grid(snap, 2.5)
+    assert hx == pytest.approx(snap.cell_width / round(snap.cell_width / (2.5 * D)))
+    from gritpy.stats import bin_grains
+    _, cnt = bin_grains(snap.position, None, snap.cell_width, snap.cell_height, ux.shape[1], ux.shape[0])
+    ok = cnt > 0
+    assert np.sum(uy[ok] * cnt[ok]) / cnt.sum() == pytest.approx(snap.velocity[:, 1].mean(), rel=1e-9)
 
 
 def test_make_figures(runs, tmp_path):
     out = tmp_path / "figs"
-    s = make_figures([str(runs / "ballistic"), str(runs / "diffusive")], str(out), n_lowest=2000, n_times=3)
-    for name in ("autocorr_ballistic.png", "autocorr_diffusive.png", "excess_path.png", "pair_separation.png",
-                 "figures.json"):
+    s = make_figures([str(runs / "fingers")], str(out), n_times=3)
+    for name in ("sequence.png", "settled.png", "autocorr_fingers.png", "spectra.png", "excess_path.png",
+                 "pair_separation.png", "figures.json"):
         assert os.path.getsize(out / name) > 1000, name
-    fits = {r["label"]: r["fit"] for r in s["runs"]}
-    # exact power laws: exponents to round-off
-    assert fits["ballistic"]["b"] == pytest.approx(1.0, abs=1e-9)
-    assert fits["diffusive"]["b"] == pytest.approx(0.5, abs=1e-9)
     with open(out / "figures.json") as fh:
-        assert json.load(fh)["runs"][0]["n_pairs"] == s["runs"][0]["n_pairs"]
+        js = json.load(fh)
+    pr = js["pairs"]["runs"][0]
+    n_total = read_snapshot(str(runs / "fingers" / "snap_00000.h5"), velocity=False).n
+    # counts scaled to the cell: 600/180000 and 8000/180000 of its grains
+    assert pr["count"]["count"] == round(600 / 180000 * n_total) and pr["count"]["rule"] == "fraction"
+    assert js["excess"]["runs"][0]["count"]["count"] == round(8000 / 180000 * n_total)
+    assert pr["kind"] == "mean" and set(pr["fits"]) == {"mean", "vector", "mean-change"}
+    # the settled pattern of a layered packing that falls without mixing: small M, sorted columns
+    st = js["settled"]["runs"][0]
+    assert st["initial"]["M"] < 0.1 and st["initial"]["sorting_index"] < 0.05
+    assert len(js["sequence"]["targets"]) == 3
 
 
-def test_velocity_grid_bins_grain_velocities(runs):
-    snap = read_snapshot(str(runs / "ballistic" / "snap_00003.h5"))
-    ux, uy, (hx, hy) = velocity_grid(snap, 2.5)
-    assert hx == pytest.approx(snap.cell_width / round(snap.cell_width / (2.5 * D)))
-    # mean of the binned field (weighted by counts) = mean grain velocity
-    from gritpy.stats import bin_grains
-    _, cnt = bin_grains(snap.position, None, snap.cell_width, snap.cell_height, ux.shape[1], ux.shape[0])
-    ok = cnt > 0
-    assert np.sum(ux[ok] * cnt[ok]) / cnt.sum() == pytest.approx(snap.velocity[:, 0].mean(), rel=1e-9)
+class _Result:
+    def __init__(self, code, out, err):
+        self.returncode, self.stdout, self.stderr = code, out, err
 
 
 def _cli(*args):
+    """Run the command line in this process (the imports of a subprocess
+    would cost seconds per call); stdout and stderr captured."""
+    import contextlib
+    import io
+
+    from gritpy.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main([str(a) for a in args])
+    return _Result(code, out.getvalue(), err.getvalue())
+
+
+def test_cli_subprocess_exit_status(tmp_path):
+    """The installed entry point: an error is one line and status 2."""
     env = dict(os.environ, PYTHONPATH=PYDIR)
-    return subprocess.run([sys.executable, "-m", "gritpy", *map(str, args)], capture_output=True, text=True,
-                          env=env)
+    r = subprocess.run([sys.executable, "-m", "gritpy", "pairs", str(tmp_path), "-o", str(tmp_path / "p.png")],
+                       capture_output=True, text=True, env=env)
+    assert r.returncode == 2 and r.stderr.startswith("gritpy: error:") and "Traceback" not in r.stderr
 
 
-def test_cli_figures_mixing_stats_info(runs, tmp_path):
-    r = _cli("figures", runs / "ballistic", runs / "diffusive", "-o", tmp_path / "f", "--n", "1500",
-             "--times", "2", "--fit-tmin", "2e-3")
+def test_cli_counts_are_printed_and_scaled(runs, tmp_path):
+    """Issue 16.4: --n 8000 on a smaller cell says it is capped; the default
+    scales the thesis' counts to the cell; every count used is printed."""
+    run = runs / "fingers"
+    n_total = read_snapshot(str(run / "snap_00000.h5"), velocity=False).n
+    r = _cli("excess", run, "-o", tmp_path / "e.png", "--n", "8000")
     assert r.returncode == 0, r.stderr
-    assert "b = 1.000" in r.stdout and "b = 0.500" in r.stdout
-    r = _cli("mixing", runs / "diffusive", "--n", "1500", "--json", tmp_path / "m.json")
+    assert f"8000 requested but the cell holds only {n_total} grains" in r.stdout
+    r = _cli("excess", run, "-o", tmp_path / "e.png", "--json", tmp_path / "e.json")
+    assert r.returncode == 0, r.stderr
+    n_exp = round(8000 / 180000 * n_total)
+    assert f"excess path: {n_exp} of {n_total} grains" in r.stdout and "interval" in r.stdout
+    e = json.loads((tmp_path / "e.json").read_text())
+    assert e["runs"][0]["interval_study"][0]["frames"] == 11
+    r = _cli("pairs", run, "-o", tmp_path / "p.png", "--m", "2layers", "--json", tmp_path / "p.json")
+    assert r.returncode == 0, r.stderr
+    assert f"pair separation: {round(600 / 2 / 0.05 * 2 * 0.0075)} of {n_total} grains" in r.stdout
+    assert "<- default" in r.stdout and "bootstrap" in r.stdout
+    r = _cli("mixing", run, "--m", "300", "--frame-interval", "0.004", "--json", tmp_path / "m.json")
     assert r.returncode == 0, r.stderr
     m = json.loads((tmp_path / "m.json").read_text())
-    assert m["fit"]["b"] == pytest.approx(0.5, abs=1e-9) and m["n_lowest"] == 1500
-    r = _cli("stats", runs / "ballistic" / "snap_00005.h5", "--plot", tmp_path / "s.png", "--json",
-             tmp_path / "s.json")
+    assert m["n_lowest"] == n_exp and m["pairs"]["count"]["count"] == 300 and m["excess_frames"] == 6
+    assert "pair separation: 300 of" in r.stderr
+    r = _cli("pairs", run, "-o", tmp_path / "p.png", "--m", "lots")
+    assert r.returncode == 2 and "bad grain count" in r.stderr
+
+
+def test_cli_sequence_settled_autocorr_spectra(runs, tmp_path):
+    run = runs / "fingers"
+    r = _cli("sequence", run, run, "-o", tmp_path / "q.png", "--times", "3", "--labels", "a", "b")
     assert r.returncode == 0, r.stderr
-    st = json.loads((tmp_path / "s.json").read_text())
-    assert "fields_solid_fraction" in st  # the run carries /fields
-    assert st["n_grains"] > 1000
-    for name in ("solid_fraction", "vx", "vy"):
-        assert np.isfinite(st[name]["k_dominant_x"]) and np.isfinite(st[name]["k_dominant_radial"]), name
-    r = _cli("info", runs / "ballistic")
-    assert r.returncode == 0 and "13 snapshots" in r.stdout and "fields" in r.stdout
-    r = _cli("animate", runs / "ballistic", "-o", tmp_path / "a.gif", "--every", "4", "--width", "32",
-             "--height", "64")
+    assert r.stdout.count("t = 0, 0.01, 0.02 s") == 2
+    r = _cli("settled", run, "-o", tmp_path / "s.png", "--json", tmp_path / "s.json")
+    assert r.returncode == 0 and "M = " in r.stdout, r.stderr
+    r = _cli("autocorr", run, "-o", tmp_path / "a.png", "--times", "3", "--json", tmp_path / "a.json")
     assert r.returncode == 0, r.stderr
-    r = _cli("synth", tmp_path / "syn", "--kind", "pair", "--width-cm", "0.5", "--height-cm", "0.8",
-             "--bottom-cm", "0.2")
-    assert r.returncode == 0 and os.path.exists(tmp_path / "syn" / "snap_00001.h5")
+    a = json.loads((tmp_path / "a.json").read_text())
+    # the fingers' acceleration varies with x at wavelength 2.5 mm: C_y lines at 2.5 mm within one 2.5 d bin
+    assert len(a["times"]) == 3 and all(abs(ln["wavelength"] - 2.5e-3) < 2.5 * D for ln in a["lines"])
+    r = _cli("autocorr", run, "-o", tmp_path / "a2.png", "--times", "2", "--source", "grid", "--zone", "moving")
+    assert r.returncode == 0, r.stderr
+    r = _cli("autocorr", run, "-o", tmp_path / "a3.png", "--times", "2", "--source", "civ", "--t-start", "0.01")
+    assert r.returncode == 0, r.stderr
+    r = _cli("spectra", run, "-o", tmp_path / "sp.png", "--times", "3", "--json", tmp_path / "sp.json")
+    assert r.returncode == 0, r.stderr
+    sp = json.loads((tmp_path / "sp.json").read_text())
+    assert np.isfinite(sp["runs"][0]["k"]["density"]["mean"][1])
+
+
+def test_exponent_over_seeds(tmp_path):
+    """Three seeds at each of two viscosities of Brownian grains (b = 0.5):
+    runs are grouped by -fluid_viscosity, and each group's mean b is within
+    4 standard errors (from the seed spread) of 0.5; the spread is the
+    sample standard deviation of the per-run b."""
+    times = np.concatenate([[0.0], np.geomspace(1e-3, 2e-2, 10)])
+    dirs = []
+    for mu in (1.82e-5, 6.78e-4):
+        for seed in range(3):
+            d = tmp_path / f"mu{mu}_s{seed}"
+            write_run(str(d), lambda p0, tt, s=seed: p0[None] + gaussian_displacements(p0.shape[0], tt, "diffusive",
+                                                                                     1e-3, seed=s),
+                      times, cell_width=0.005, cell_height=0.01, bottom=0.005, seed=seed)
+            _set_options(d, f"-cell_width 0.005 -fluid_viscosity {mu} -init_seed {seed}")
+            dirs.append(str(d))
+    r = pair_exponents(dirs, kind="vector", m="1200", fit_tmin=1e-3)
+    assert [g["viscosity"] for g in r["groups"]] == [1.82e-5, 6.78e-4]
+    for g in r["groups"]:
+        b = g["b"]
+        assert b["n"] == 3 and abs(b["mean"] - 0.5) < 4 * b["sem"]
+        per = [x["b"] for x in r["runs"] if x["viscosity"] == g["viscosity"]]
+        assert b["std"] == pytest.approx(np.std(per, ddof=1))
+    res = _cli("exponent", *dirs[:3], "--kind", "vector", "--m", "1200", "--fit-tmin", "1e-3")
+    assert res.returncode == 0, res.stderr
+    assert "mu = 1.82e-05: b = " in res.stdout and "over 3 runs" in res.stdout
