@@ -588,8 +588,7 @@ def layer_thickness(position, layer) -> float:
 def _cell_entropy(ix, iy, lab, nx, ny, n_lab):
     """Per-cell plug-in entropy (nats) of the layer composition and counts."""
     cell = iy * nx + ix
-    counts = np.zeros((nx * ny, n_lab))
-    np.add.at(counts, (cell, lab), 1.0)
+    counts = np.bincount(cell * n_lab + lab, minlength=nx * ny * n_lab).reshape(nx * ny, n_lab).astype(np.float64)
     n = counts.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         p = counts / n[:, None]
@@ -598,7 +597,7 @@ def _cell_entropy(ix, iy, lab, nx, ny, n_lab):
 
 
 def layer_mixing_entropy(position, layer, cell_width: float, cell_size: Optional[float] = None,
-                         cell_fraction: float = 0.25, seed: int = 0, n_shuffle: int = 4) -> dict:
+                         cell_fraction: float = 0.25, seed: int = 0, n_shuffle: int = 4, offsets: int = 4) -> dict:
     """Inter-layer mixing index M of a packing from its layer tags.
 
     The cell is covered with square boxes of side ``cell_size`` (default
@@ -615,20 +614,44 @@ def layer_mixing_entropy(position, layer, cell_width: float, cell_size: Optional
       deformation on scales above the box keeps every box single-layer;
     * 1 for a packing whose tags are spatially random (complete mixing).
 
-    Returns M, the mean entropies, the box size, the number of boxes with
-    grains, the standard error of M from the box-to-box scatter
-    (sqrt(var_S / n_boxes) for each mean, combined), and the per-box map
-    (ny, nx) of S (NaN where empty)."""
+    Unmixed layers still give M > 0 from the boxes that a boundary cuts,
+    about (box / thickness) ln 2 / <S>_shuffled, which depends on where the
+    boundaries fall in the box grid; M is therefore averaged over
+    ``offsets`` x ``offsets`` box grids shifted by box / offsets in x and y
+    (``offsets=1``: one grid, origin at the lowest grain and the left wall).
+
+    Returns M, its standard error (box-to-box scatter, sqrt(var_S / n_boxes)
+    for each mean, combined; on the first grid), the mean entropies, the
+    box size, the number of boxes with grains, the per-grid M values and the
+    per-box map (ny, nx) of S on the first grid (NaN where empty)."""
+    if offsets < 1:
+        raise ValueError("offsets must be >= 1")
     pos = np.asarray(position, dtype=np.float64)
+    c = cell_size if cell_size is not None else cell_fraction * layer_thickness(pos, layer)
+    runs = [_mixing_entropy_grid(pos, layer, cell_width, c, (i * c / offsets, j * c / offsets), seed, n_shuffle)
+            for j in range(offsets) for i in range(offsets)]
+    out = dict(runs[0])
+    Ms = np.array([r["M"] for r in runs])
+    out["M_grid"] = Ms.tolist()
+    out["M"] = float(Ms.mean())
+    out["S_mean"] = float(np.mean([r["S_mean"] for r in runs]))
+    out["S_shuffled"] = float(np.mean([r["S_shuffled"] for r in runs]))
+    return out
+
+
+def _mixing_entropy_grid(pos, layer, cell_width, c, shift, seed, n_shuffle):
+    """M of :func:`layer_mixing_entropy` on one box grid whose origin is
+    shifted by ``shift`` = (sx, sy) from (0, lowest grain) (boxes are
+    extended by one on each side to cover the cell)."""
     lab_raw = np.asarray(layer)
     uniq, lab = np.unique(lab_raw, return_inverse=True)
     if uniq.size < 2:
         raise ValueError("layer mixing needs at least two layer tags")
-    c = cell_size if cell_size is not None else cell_fraction * layer_thickness(pos, lab_raw)
-    y0 = pos[:, 1].min()
-    nx = max(1, int(np.ceil(cell_width / c)))
+    x0 = -shift[0] if shift[0] > 0 else 0.0
+    y0 = pos[:, 1].min() - shift[1]
+    nx = max(1, int(np.ceil((cell_width - x0) / c)))
     ny = max(1, int(np.ceil((pos[:, 1].max() - y0) / c + 1e-12)))
-    ix = np.clip((pos[:, 0] / c).astype(np.int64), 0, nx - 1)
+    ix = np.clip(((pos[:, 0] - x0) / c).astype(np.int64), 0, nx - 1)
     iy = np.clip(((pos[:, 1] - y0) / c).astype(np.int64), 0, ny - 1)
     h, n = _cell_entropy(ix, iy, lab, nx, ny, uniq.size)
     occ = n > 0
@@ -653,7 +676,7 @@ def layer_mixing_entropy(position, layer, cell_width: float, cell_size: Optional
     smap[occ] = h[occ]
     return dict(M=float(M), se_M=float(se_M), S_mean=s_data, S_shuffled=s_ref, S_max=float(np.log(uniq.size)),
                 cell_size=float(c), n_boxes=nb, n_layers=int(uniq.size), entropy_map=smap.reshape(ny, nx),
-                origin_y=float(y0))
+                origin_x=float(x0), origin_y=float(y0))
 
 
 def interface_heights(position, layer, cell_width: float, column_width: float):

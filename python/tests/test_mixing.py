@@ -347,7 +347,7 @@ def test_layer_mixing_index_tells_layers_cusps_and_mixing_apart(patterns):
     Ms = {}
     for name, (pos, rad, lay, tr, info) in patterns.items():
         c = 0.3 * info["thickness"]
-        r = layer_mixing_entropy(pos, lay, W_SET, cell_size=c)
+        r = layer_mixing_entropy(pos, lay, W_SET, cell_size=c, offsets=1)
         assert r["n_layers"] == 8 and r["cell_size"] == pytest.approx(c)
         Ms[name] = r
         if name != "mixed":
@@ -358,9 +358,13 @@ def test_layer_mixing_index_tells_layers_cusps_and_mixing_apart(patterns):
         else:
             assert abs(r["M"] - 1.0) < 4 * r["se_M"], (r["M"], r["se_M"])
     assert Ms["flat"]["M"] < Ms["cusped"]["M"] < 0.2 < 0.9 < Ms["mixed"]["M"]
-    # the default box (a quarter of the layer thickness) is used without cell_size
+    # default: boxes of a quarter layer, M averaged over 4 x 4 shifted grids
     pos, _, lay, _, info = patterns["flat"]
-    assert layer_mixing_entropy(pos, lay, W_SET)["cell_size"] == pytest.approx(0.25 * layer_thickness(pos, lay))
+    r = layer_mixing_entropy(pos, lay, W_SET)
+    assert r["cell_size"] == pytest.approx(0.25 * layer_thickness(pos, lay))
+    assert len(r["M_grid"]) == 16 and r["M"] == pytest.approx(np.mean(r["M_grid"]))
+    assert r["M_grid"][0] == layer_mixing_entropy(pos, lay, W_SET, offsets=1)["M"]
+    assert max(r["M_grid"]) < 0.2  # every grid: unmixed
 
 
 def test_sorting_index_and_roughness(patterns):
