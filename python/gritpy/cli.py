@@ -645,8 +645,12 @@ def _cmd_exponent(a):
     r = pair_exponents(a.runs, kind=a.kind, group_by="none" if a.no_group else "viscosity", m=a.m,
                        fit_tmin=a.fit_tmin, fit_tmax=a.fit_tmax, origin=_origin(a.origin))
     for run in r["runs"]:
+        if run["b"] is None:
+            print(f"{run['run']}: no fit")
+            continue
+        bse = run["bootstrap_se"]
         print(f"{run['run']}: mu = {run['viscosity']}, {run['count']} grains, {run['n_pairs']} pairs, "
-              f"b = {run['b']:.3f} +- {run['se_b']:.3f} (bootstrap {run['bootstrap_se']:.3f}) over "
+              f"b = {run['b']:.3f} +- {run['se_b']:.3f} (bootstrap {'-' if bse is None else f'{bse:.3f}'}) over "
               f"[{run['fit_window'][0]:.4g}, {run['fit_window'][1]:.4g}] s")
     for g in r["groups"]:
         b = g["b"]
