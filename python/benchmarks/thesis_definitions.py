@@ -90,7 +90,8 @@ def main():
         print(f"  {name:6s} A = {amp * 1e3:3.1f} mm: M = {m['M']:.3f} +- {m['se_M']:.3f} "
               f"(0.3 layer: {m3['M']:.3f} +- {m3['se_M']:.3f}), sorting index "
               f"{r['sorting_index']:.3f}, roughness {r['roughness']:.2f} d (A x {CUSP_STD:.4f} = "
-              f"{amp * CUSP_STD / D:.2f} d), {pos.shape[0]} grains, layer {info['thickness'] / D:.1f} d")
+              f"{amp * CUSP_STD / D:.2f} d), {pos.shape[0]} grains, layer {info['thickness'] / D:.1f} d, "
+              f"{pos.shape[0] / m['n_boxes']:.1f} grains per 1/4-layer box")
 
 
 if __name__ == "__main__":

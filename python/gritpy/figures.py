@@ -707,7 +707,8 @@ def fig_pair_separation(run_dirs: Sequence[str], out: str, labels: Optional[Sequ
     axes[3].set_xlabel("t [s]")
     for b in (0.5, 1.0, 1.5):
         axes[3].axhline(b, color="grey", lw=0.5)
-    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.13, top=0.92, wspace=0.25)
+    axes[3].set_ylim(-0.5, 3.5)  # the change readings diverge where they cross zero
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.13, top=0.92, wspace=0.28)
     fig.savefig(str(out), dpi=130)
     plt.close(fig)
     return dict(runs=res)
