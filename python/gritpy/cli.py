@@ -232,6 +232,8 @@ def _add_thesis_parsers(sub):
                    help="entropy box side over the initial layer thickness (default 0.25)")
     p.add_argument("--column-diameters", type=float, default=4.0,
                    help="column width for the boundary heights, in diameters (default 4)")
+    p.add_argument("--history", type=int, default=0,
+                   help="also print M, S, R at this many equal time steps of each run (default 0: none)")
     p.add_argument("--json", help="write the numbers to this file")
 
     p = sub.add_parser("autocorr", help="thesis fig 6.1: velocity autocorrelation maps and C_y line wave number",
@@ -543,6 +545,9 @@ def _cmd_sequence(a):
 def _cmd_settled(a):
     from .figures import fig_settled
 
+    from .figures import equal_time_entries, settled_measures
+    from .io import scan_snapshots
+
     r = fig_settled(a.runs, a.output, labels=a.labels, colours=a.colours, box_fraction=a.box_fraction,
                     column_diameters=a.column_diameters)
     for run in r["runs"]:
@@ -550,6 +555,16 @@ def _cmd_settled(a):
         print(f"{run['label']}: t = {m1['time']:.4g} s: M = {m1['M']:.3f} +- {m1['se_M']:.3f} (t0: {m0['M']:.3f}), "
               f"S = {m1['sorting_index']:.3f} (t0: {m0['sorting_index']:.3f}), R = {m1['roughness_d']:.2f} d "
               f"(t0: {m0['roughness_d']:.2f} d); boxes {m1['box_size_m'] * 1e3:.3g} mm")
+        if a.history > 0:
+            entries = scan_snapshots(run["run"])
+            chosen, _, _ = equal_time_entries(entries, a.history)
+            index = {e[2]: i for i, e in enumerate(entries)}
+            run["history"] = []
+            for _, t, p in chosen:
+                m = settled_measures(run["run"], frame=index[p], box_fraction=a.box_fraction,
+                                     column_diameters=a.column_diameters)
+                run["history"].append(m)
+                print(f"  t = {t:.4g} s: M = {m['M']:.3f}, S = {m['sorting_index']:.3f}, R = {m['roughness_d']:.2f} d")
     if a.json:
         from .figures import _dump
 
@@ -609,9 +624,12 @@ def _cmd_excess(a):
 
 def _print_pairs(run):
     print(run["count_text"])
+    stop = "none" if run["stop_time"] is None else f"{run['stop_time']:.4g} s"
     print(f"  {run['n_pairs']} pairs, <|r_ij(0)|> = {run['r0_mean'] / run['diameter']:.3f} d, {run['frames']} frames, "
-          f"stop {run['stop_time']}, origin {run['origin']} (t0 = {run['t0']:.4g} s), "
+          f"stop {stop}, origin {run['origin']} (t0 = {run['t0']:.4g} s), "
           f"fit window [{run['fit_window'][0]:.4g}, {run['fit_window'][1]:.4g}] s")
+    print(f"  at the last frame: <|r_ij|> = {run['final_mean_over_r0']:.2f} <|r_ij(0)|>, "
+          f"<|r_ij - r_ij(0)|> = {run['final_vector_over_d']:.2f} d")
     for k in ("mean", "vector", "mean-change"):
         f, bk = run["fits"][k], run["broken"][k]
         fit = f"b = {f['b']:.3f} +- {f['se_b']:.3f} ({f['n']} points)" if "b" in f else f["error"]

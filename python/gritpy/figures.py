@@ -664,6 +664,8 @@ def pair_analysis(run_dir: str, m=None, kind: str = "mean", fit_tmin: Optional[f
                 n_total=first.n, n_pairs=ps["n_pairs"], r0_mean=ps["r0_mean"], diameter=ser.grain_diameter,
                 frames=ps["n_frames_used"], stop_time=ps["stop_time"], origin=origin, t0=t0,
                 fit_window=[tmin, tmax], fits=fits, broken=broken, bootstrap=boot,
+                final_mean_over_r0=float(ps["dd_mean"][-1] / ps["r0_mean"]),
+                final_vector_over_d=float(ps["dd_vector"][-1] / ser.grain_diameter),
                 viscosity=viscosity_from_options(ser.options), t=t, dd_mean=ps["dd_mean"],
                 dd_vector=ps["dd_vector"], dd_change=ps["dd_change"], local_slope=slopes)
 

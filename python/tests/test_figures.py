@@ -207,8 +207,11 @@ def test_cli_sequence_settled_autocorr_spectra(runs, tmp_path):
     r = _cli("sequence", run, run, "-o", tmp_path / "q.png", "--times", "3", "--labels", "a", "b")
     assert r.returncode == 0, r.stderr
     assert r.stdout.count("t = 0, 0.01, 0.02 s") == 2
-    r = _cli("settled", run, "-o", tmp_path / "s.png", "--json", tmp_path / "s.json")
+    r = _cli("settled", run, "-o", tmp_path / "s.png", "--json", tmp_path / "s.json", "--history", "3")
     assert r.returncode == 0 and "M = " in r.stdout, r.stderr
+    assert [ln.split(":")[0] for ln in r.stdout.splitlines() if ln.startswith("  t = ")] == \
+        ["  t = 0 s", "  t = 0.01 s", "  t = 0.02 s"]
+    assert len(json.loads((tmp_path / "s.json").read_text())["runs"][0]["history"]) == 3
     r = _cli("autocorr", run, "-o", tmp_path / "a.png", "--times", "3", "--json", tmp_path / "a.json")
     assert r.returncode == 0, r.stderr
     a = json.loads((tmp_path / "a.json").read_text())
