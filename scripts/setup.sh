@@ -11,7 +11,7 @@ pkgs=(build-essential cmake pkg-config petsc-dev libhdf5-openmpi-dev libmetis-de
 for a in "$@"; do
   case "$a" in
     --bench) pkgs+=(lammps) ;;
-    --paraview) pkgs+=(paraview python3-paraview xvfb) ;;
+    --paraview) pkgs+=(paraview python3-paraview xvfb xauth) ;;
     --valgrind) pkgs+=(valgrind) ;;
     *) echo "setup.sh: unknown argument '$a' (allowed: --bench, --paraview, --valgrind)" >&2; exit 2 ;;
   esac

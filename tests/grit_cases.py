@@ -358,7 +358,7 @@ def case_restart(args):
                 assert worst["position/d"] < 1e-9 and worst["pressure/range"] < 1e-8 and worst["solid_fraction"] < 1e-12, worst
             # the XDMF index lists the snapshots of before and after the restart
             with open(f"{d}/snapshots.xmf") as f:
-                assert f.read().count("<Time ") == 7
+                assert f.read().count("<Grid Name=\"grains_") == 7
     # the checkpoint written after the restart equals the uninterrupted run's (all datasets)
     with h5py.File(f"{base}/full2/checkpoints/ckpt_000000500.h5") as A, h5py.File(f"{base}/from2on2/checkpoints/ckpt_000000500.h5") as B:
         for grp in ("grains", "fluid"):
@@ -595,7 +595,7 @@ def case_diskfull(args):
             b, _ = load(f"{small}/snap_{k:05d}.h5")
             assert all(np.array_equal(a[f], b[f]) for f in a), f"snapshot {k} corrupted"
         with open(f"{small}/snapshots.xmf") as f:
-            assert f.read().count("<Time ") == 2
+            assert f.read().count("<Grid Name=\"grains_") == 2
         msg = next(l for l in (p.stdout).splitlines() if "Could not write snapshot" in l)
         print(f"diskfull: {how}: stopped at the third snapshot, earlier output intact: {msg[:260]}")
     finally:

@@ -110,10 +110,11 @@ def test_snapshot_of_grit_run_colours_grains_and_fields(grit_run, pvbatch, tmp_p
     full, bare = tmp_path / "full.png", tmp_path / "no_grains.png"
     r = pvbatch(SCRIPT, xmf, full, "--size", 300, 450)
     assert r.returncode == 0, r.stdout + r.stderr
-    # the last of the 5 steps; grit's XDMF today: the reader calls its blocks grains[4], fields[4]
+    # the last of the 5 steps; grit writes one temporal collection per block, so the reader's
+    # block names are grains and fields at every step
     assert "5 time steps" in r.stdout
-    assert "grains[4] coloured by layer [0, 7]" in r.stdout, r.stdout
-    assert "fields[4] coloured by solid_fraction [0, " in r.stdout, r.stdout
+    assert "grains coloured by layer [0, 7]" in r.stdout, r.stdout
+    assert "fields coloured by solid_fraction [0, " in r.stdout, r.stdout
     r = pvbatch(SCRIPT, xmf, bare, "--size", 300, 450, "--hide", "grains")
     assert r.returncode == 0, r.stdout + r.stderr
     a, b = hsv(full), hsv(bare)
@@ -125,6 +126,17 @@ def test_snapshot_of_grit_run_colours_grains_and_fields(grit_run, pvbatch, tmp_p
     grains = (a != b).any(axis=-1)
     assert grains.sum() > 2000
     assert coloured_hues(a, grains) >= 4
+
+
+def test_grit_run_has_stable_block_names(grit_run, display):
+    """grit's own XDMF: the XDMF reader calls the blocks grains and fields at every step, and a
+    fixed block selection (what a saved ParaView state holds) finds the 500 grains at every step"""
+    r = subprocess.run(["pvbatch", PROBE, str(grit_run / "snapshots.xmf")], capture_output=True, text=True,
+                       timeout=120, env=dict(os.environ, DISPLAY=display))
+    assert r.returncode == 0, r.stdout + r.stderr
+    res = [json.loads(line) for line in r.stdout.splitlines() if line.startswith("{")][0]["XDMFReader"]
+    assert res["names"] == [["grains", "fields"]] * 5, res["names"]
+    assert res["fixed_selector_points"] == [500] * 5, res
 
 
 def test_unknown_array_is_an_error_naming_the_arrays(grit_run, pvbatch, tmp_path):

@@ -136,33 +136,35 @@ PetscErrorCode GritSnapshotWrite(GritDem *dem, GritFluid fl, const char *path, c
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* XDMF 3 index of all snapshots: a temporal collection; each time holds the grains (Polyvertex)
- * and, with a fluid, the node fields (a co-rectilinear mesh) as a spatial collection. The field
- * list is the fluid's table (vectors by their components: ParaView's XDMF reader mis-reads
- * 2-component arrays on 2-D meshes). */
-static void XdmfGrains(FILE *f, const char *h5, long long N)
+/* XDMF 3 index of all snapshots: one temporal collection per block, "grains" (Polyvertex) and,
+ * with a fluid, "fields" (a co-rectilinear mesh), each holding one uniform grid per snapshot with
+ * its time. ParaView's XDMF reader names a block after the collection it comes from, so the
+ * names stay "grains" and "fields" at every time (one spatial collection per time would give
+ * grains, grains[1], ...). The field list is the fluid's table (vectors by their components:
+ * ParaView's XDMF reader mis-reads 2-component arrays on 2-D meshes). */
+static void XdmfGrains(FILE *f, const char *h5, long long N, int s, double t)
 {
   const char *ints[3] = {"id", "layer", "tracer"};
-  fprintf(f, "    <Grid Name=\"grains\" GridType=\"Uniform\">\n");
-  fprintf(f, "     <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%lld\" NodesPerElement=\"1\"/>\n", N);
-  fprintf(f, "     <Geometry GeometryType=\"XY\">\n      <DataItem Dimensions=\"%lld 2\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/grains/position</DataItem>\n     </Geometry>\n", N, h5);
-  fprintf(f, "     <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n      <DataItem Dimensions=\"%lld 2\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/grains/velocity</DataItem>\n     </Attribute>\n", N, h5);
-  fprintf(f, "     <Attribute Name=\"radius\" AttributeType=\"Scalar\" Center=\"Node\">\n      <DataItem Dimensions=\"%lld\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/grains/radius</DataItem>\n     </Attribute>\n", N, h5);
+  fprintf(f, "   <Grid Name=\"grains_%05d\" GridType=\"Uniform\">\n    <Time Value=\"%.9g\"/>\n", s, t);
+  fprintf(f, "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"%lld\" NodesPerElement=\"1\"/>\n", N);
+  fprintf(f, "    <Geometry GeometryType=\"XY\">\n     <DataItem Dimensions=\"%lld 2\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/grains/position</DataItem>\n    </Geometry>\n", N, h5);
+  fprintf(f, "    <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n     <DataItem Dimensions=\"%lld 2\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/grains/velocity</DataItem>\n    </Attribute>\n", N, h5);
+  fprintf(f, "    <Attribute Name=\"radius\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%lld\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/grains/radius</DataItem>\n    </Attribute>\n", N, h5);
   for (int k = 0; k < 3; k++)
-    fprintf(f, "     <Attribute Name=\"%s\" AttributeType=\"Scalar\" Center=\"Node\">\n      <DataItem Dimensions=\"%lld 1\" NumberType=\"Int\" Precision=\"%d\" Format=\"HDF\">%s:/grains/%s</DataItem>\n     </Attribute>\n", ints[k], N, (int)sizeof(PetscInt), h5, ints[k]);
-  fprintf(f, "    </Grid>\n");
+    fprintf(f, "    <Attribute Name=\"%s\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"%lld 1\" NumberType=\"Int\" Precision=\"%d\" Format=\"HDF\">%s:/grains/%s</DataItem>\n    </Attribute>\n", ints[k], N, (int)sizeof(PetscInt), h5, ints[k]);
+  fprintf(f, "   </Grid>\n");
 }
 
-static void XdmfFields(FILE *f, const char *h5, long long mx, long long my, double hx, double hy)
+static void XdmfFields(FILE *f, const char *h5, long long mx, long long my, double hx, double hy, int s, double t)
 {
-  fprintf(f, "    <Grid Name=\"fields\" GridType=\"Uniform\">\n");
+  fprintf(f, "   <Grid Name=\"fields_%05d\" GridType=\"Uniform\">\n    <Time Value=\"%.9g\"/>\n", s, t);
   /* a 3-D co-rectilinear mesh one node thick: ParaView reads it reliably (z, y, x order) */
-  fprintf(f, "     <Topology TopologyType=\"3DCoRectMesh\" Dimensions=\"1 %lld %lld\"/>\n", my, mx);
-  fprintf(f, "     <Geometry GeometryType=\"ORIGIN_DXDYDZ\">\n      <DataItem Dimensions=\"3\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">0 0 0</DataItem>\n      <DataItem Dimensions=\"3\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">1 %.17g %.17g</DataItem>\n     </Geometry>\n", hy, hx);
+  fprintf(f, "    <Topology TopologyType=\"3DCoRectMesh\" Dimensions=\"1 %lld %lld\"/>\n", my, mx);
+  fprintf(f, "    <Geometry GeometryType=\"ORIGIN_DXDYDZ\">\n     <DataItem Dimensions=\"3\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">0 0 0</DataItem>\n     <DataItem Dimensions=\"3\" NumberType=\"Float\" Precision=\"8\" Format=\"XML\">1 %.17g %.17g</DataItem>\n    </Geometry>\n", hy, hx);
   for (PetscInt k = 0; k < GritFluidNFields; k++)
     if (GritFluidFields[k].ncomp == 1)
-      fprintf(f, "     <Attribute Name=\"%s\" AttributeType=\"Scalar\" Center=\"Node\">\n      <DataItem Dimensions=\"1 %lld %lld\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/fields/%s</DataItem>\n     </Attribute>\n", GritFluidFields[k].name, my, mx, h5, GritFluidFields[k].name);
-  fprintf(f, "    </Grid>\n");
+      fprintf(f, "    <Attribute Name=\"%s\" AttributeType=\"Scalar\" Center=\"Node\">\n     <DataItem Dimensions=\"1 %lld %lld\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">%s:/fields/%s</DataItem>\n    </Attribute>\n", GritFluidFields[k].name, my, mx, h5, GritFluidFields[k].name);
+  fprintf(f, "   </Grid>\n");
 }
 
 static PetscErrorCode WriteXdmf(GritOutput *out, GritDem *dem, GritFluid fl)
@@ -179,16 +181,17 @@ static PetscErrorCode WriteXdmf(GritOutput *out, GritDem *dem, GritFluid fl)
   f = fopen(tmp, "w");
   PetscCheck(f, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "Cannot write %s", tmp);
   fprintf(f, "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"3.0\">\n <Domain>\n");
-  fprintf(f, "  <Grid Name=\"grit\" GridType=\"Collection\" CollectionType=\"Temporal\">\n");
-  for (PetscInt s = 0; s < out->count; s++) {
-    char h5[64];
-    snprintf(h5, sizeof(h5), "snap_%05d.h5", (int)s);
-    fprintf(f, "   <Grid Name=\"snap_%05d\" GridType=\"Collection\" CollectionType=\"Spatial\">\n    <Time Value=\"%.9g\"/>\n", (int)s, (double)out->times[s]);
-    XdmfGrains(f, h5, (long long)dem->par.N);
-    if (Mx) XdmfFields(f, h5, (long long)Mx, (long long)My, (double)hx, (double)hy);
-    fprintf(f, "   </Grid>\n");
+  for (int blk = 0; blk < (Mx ? 2 : 1); blk++) {
+    fprintf(f, "  <Grid Name=\"%s\" GridType=\"Collection\" CollectionType=\"Temporal\">\n", blk ? "fields" : "grains");
+    for (PetscInt s = 0; s < out->count; s++) {
+      char h5[64];
+      snprintf(h5, sizeof(h5), "snap_%05d.h5", (int)s);
+      if (!blk) XdmfGrains(f, h5, (long long)dem->par.N, (int)s, (double)out->times[s]);
+      else XdmfFields(f, h5, (long long)Mx, (long long)My, (double)hx, (double)hy, (int)s, (double)out->times[s]);
+    }
+    fprintf(f, "  </Grid>\n");
   }
-  fprintf(f, "  </Grid>\n </Domain>\n</Xdmf>\n");
+  fprintf(f, " </Domain>\n</Xdmf>\n");
   if (ferror(f)) {
     fclose(f);
     remove(tmp);
