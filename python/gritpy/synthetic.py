@@ -14,7 +14,8 @@ import numpy as np
 
 from .io import write_snapshot
 
-__all__ = ["packing", "cellular_displacement", "write_pair", "write_run"]
+__all__ = ["packing", "cellular_displacement", "write_pair", "write_run", "Texture", "particle_images",
+           "affine_mapping"]
 
 
 def packing(
@@ -189,3 +190,72 @@ class Texture:
         moved by ``shift`` = (columns, rows) pixels."""
         r, c = np.mgrid[0:shape[0], 0:shape[1]].astype(np.float64)
         return mean + amplitude * self(c - shift[0], r - shift[1])
+
+
+# --------------------------------------------------------------------------
+# particle images (the standard synthetic PIV test pictures)
+# --------------------------------------------------------------------------
+def particle_images(
+    shape,
+    mapping: Callable[[np.ndarray, np.ndarray], tuple],
+    density: float = 0.05,
+    diameter: float = 2.5,
+    seed: int = 0,
+    margin: float = 12.0,
+    peak: float = 200.0,
+    background: float = 10.0,
+):
+    """Two pictures of the same particles, before and after a known motion.
+
+    Particles are placed uniformly at random, ``density`` per pixel (also
+    ``margin`` px around the picture, so that particles can move in); in
+    picture B each one sits at ``mapping(x, y)`` of its position (x, y) in
+    A.  Coordinates are continuous pixels: x along columns, y along rows,
+    pixel (r, c) covers [c, c+1) x [r, r+1), so its centre is (c + 0.5,
+    r + 0.5).  A particle is a Gaussian spot of e^-2 diameter ``diameter``
+    px (standard deviation diameter/4) with peak intensity drawn in
+    [0.7, 1] ``peak``, integrated exactly over each pixel's area (erf), so
+    the pictures carry no interpolation error; ``background`` is added.
+    Returns (A, B) as float arrays.
+    """
+    from scipy.special import erf
+
+    rng = np.random.default_rng(seed)
+    H, W = int(shape[0]), int(shape[1])
+    n = rng.poisson(density * (H + 2 * margin) * (W + 2 * margin))
+    x = rng.uniform(-margin, W + margin, n)
+    y = rng.uniform(-margin, H + margin, n)
+    xb, yb = mapping(x, y)
+    s = diameter / 4.0
+    k = int(np.ceil(3.0 * s)) + 1
+    amp = peak * rng.uniform(0.7, 1.0, n) * 2.0 * np.pi * s * s  # so that the continuous peak is `peak`
+    root2s = np.sqrt(2.0) * s
+
+    def draw(px, py):
+        img = np.zeros(H * W)
+        c0 = np.floor(px).astype(np.int64)
+        r0 = np.floor(py).astype(np.int64)
+        for dr in range(-k, k + 1):
+            r = r0 + dr
+            ey = 0.5 * (erf((r + 1 - py) / root2s) - erf((r - py) / root2s))
+            for dc in range(-k, k + 1):
+                c = c0 + dc
+                ex = 0.5 * (erf((c + 1 - px) / root2s) - erf((c - px) / root2s))
+                ok = (r >= 0) & (r < H) & (c >= 0) & (c < W)
+                img += np.bincount(r[ok] * W + c[ok], (amp * ex * ey)[ok], minlength=H * W)
+        return img.reshape(H, W) + background
+
+    return draw(x, y), draw(np.asarray(xb, dtype=np.float64), np.asarray(yb, dtype=np.float64))
+
+
+def affine_mapping(F, shift=(0.0, 0.0), centre=(0.0, 0.0)):
+    """x_B = centre + F (x_A - centre) + shift, for :func:`particle_images`
+    (F a 2 x 2 matrix acting on (x, y) = (column, row) coordinates)."""
+    F = np.asarray(F, dtype=np.float64)
+
+    def mapping(x, y):
+        X, Y = x - centre[0], y - centre[1]
+        return (centre[0] + F[0, 0] * X + F[0, 1] * Y + shift[0],
+                centre[1] + F[1, 0] * X + F[1, 1] * Y + shift[1])
+
+    return mapping
