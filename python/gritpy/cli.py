@@ -43,23 +43,91 @@ def _add_render_opts(p, width=512, height=1024, mode="grey", supersample=1):
                    help=f"anti-aliasing: draw s x s finer and average (default {supersample})")
 
 
-def _add_civ_opts(p):
-    p.add_argument("--zone-half", type=int, default=3, help="i: zones of (2i+1)^2 pixels (default 3)")
-    p.add_argument("--search", type=int, default=6, help="largest |shift| searched per axis, px (default 6)")
-    p.add_argument("--stride", type=int, default=1, help="pixels between zone centres (default 1)")
-    p.add_argument("--window", type=int, default=None,
+def _add_civ_opts(p, both=False):
+    """Options of 'civ' and 'civ-check'."""
+    methods = ("multipass", "thesis", "both") if both else ("multipass", "thesis")
+    p.add_argument("--method", choices=methods, default="multipass",
+                   help="multipass: FFT first pass, window deformation, sub-pixel peaks, median-test validation "
+                        "(default); thesis: the single integer pass of eqs 3.1-3.7"
+                        + ("; both: run and report both" if both else ""))
+    p.add_argument("--search", type=int, default=None,
+                   help="largest displacement followed per axis, px (multipass: first pass, default 10; "
+                        "thesis: l, default 6)")
+    p.add_argument("--stride", type=int, default=None, help="pixels between zone centres (default 1)")
+    p.add_argument("--subpixel", choices=("none", "parabolic", "gaussian"), default=None,
+                   help="3-point sub-pixel peak fit (default gaussian for multipass, none for thesis)")
+    g = p.add_argument_group("multipass options")
+    g.add_argument("--windows", default=None,
+                   help="window sides of the passes, px, odd, comma-separated (default 33,17,17,17)")
+    g.add_argument("--refine-search", default=None,
+                   help="search of the passes after the first, px, comma-separated (default 3,2,2)")
+    g.add_argument("--median-threshold", type=float, default=None,
+                   help="normalised median test threshold (default 2)")
+    g.add_argument("--median-eps", type=float, default=None,
+                   help="normalised median test: acceptable fluctuation, px (default 0.1)")
+    g.add_argument("--no-smooth", action="store_true", help="do not smooth the predictor between passes")
+    g = p.add_argument_group("thesis options (with --method thesis)")
+    g.add_argument("--zone-half", type=int, default=None, help="i: zones of (2i+1)^2 pixels (default 3)")
+    g.add_argument("--window", type=int, default=None,
                    help="side in px of the weighted running average, odd (default 2i+1 = 7)")
-    p.add_argument("--subpixel", choices=("none", "parabolic", "gaussian"), default="none",
-                   help="3-point sub-pixel peak fit (default none, as in the thesis)")
-    p.add_argument("--norm", choices=("zone", "pixel"), default="zone",
+    g.add_argument("--norm", choices=("zone", "pixel"), default=None,
                    help="reading of eq. 3.3: zone normalisation (default) or literal per-pixel")
-    p.add_argument("--subtract-mean", action="store_true", help="zero-mean correlation (not in the thesis)")
+    g.add_argument("--subtract-mean", action="store_true", help="zero-mean correlation (not in the thesis)")
 
 
-def _civ_kwargs(a):
-    return dict(zone_half=a.zone_half, search=a.search, stride=a.stride, window=a.window,
-                subpixel=None if a.subpixel == "none" else a.subpixel, norm=a.norm,
-                subtract_mean=a.subtract_mean)
+def _int_list(text, name):
+    try:
+        return tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise ValueError(f"{name} must be comma-separated integers, got {text!r}") from None
+
+
+def _civ_kwargs(a, method):
+    """Keyword arguments of gritpy.civ.civ for ``method`` from the options;
+    options of the other method are an error."""
+    kw = {}
+    if a.search is not None:
+        kw["search"] = a.search
+    if a.stride is not None:
+        kw["stride"] = a.stride
+    if a.subpixel is not None:
+        kw["subpixel"] = None if a.subpixel == "none" else a.subpixel
+    mp = dict(windows=a.windows, refine_search=a.refine_search, median_threshold=a.median_threshold,
+              median_eps=a.median_eps, smooth_predictor=False if a.no_smooth else None)
+    th = dict(zone_half=a.zone_half, window=a.window, norm=a.norm, subtract_mean=a.subtract_mean or None)
+    mine, other = (mp, th) if method == "multipass" else (th, mp)
+    given = [k for k, v in other.items() if v is not None]
+    if given and a.method != "both":
+        raise ValueError(f"option(s) {', '.join('--' + k.replace('_', '-') for k in given)} do not apply to "
+                         f"--method {method}")
+    for k, v in mine.items():
+        if v is None:
+            continue
+        if k in ("windows", "refine_search"):
+            v = _int_list(v, "--" + k.replace("_", "-"))
+        kw[k] = v
+    return kw
+
+
+def _add_civ_picture_opts(p):
+    """Rendering options of 'civ' and 'civ-check' (snapshots as input): by
+    default the picture has the thesis' pixel size (512 x 1024 for the
+    5 x 8 cm cell), so grains and displacements span as many pixels as in
+    the thesis."""
+    p.add_argument("--width", type=int, default=None,
+                   help="picture width in pixels (default: the thesis' pixel size, 512 px for a 5 cm cell)")
+    p.add_argument("--height", type=int, default=None,
+                   help="picture height in pixels (default: the thesis' pixel size, 1024 px for an 8 cm cell)")
+    p.add_argument("--mode", choices=("grey", "layers", "tracers"), default="tracers",
+                   help="grey: dark grains on bright background; tracers: tracer grains lighter grey "
+                        "(default); layers is drawn as tracers")
+    p.add_argument("--supersample", type=int, default=4,
+                   help="anti-aliasing: draw s x s finer and average (default 4)")
+
+
+def _warn(messages, prefix="warning"):
+    for m in messages:
+        print(f"gritpy: {prefix}: {m}", file=sys.stderr)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -98,30 +166,43 @@ def build_parser() -> argparse.ArgumentParser:
     _add_render_opts(p, 128, 256, "layers", 2)
 
     p = sub.add_parser("civ", help="correlation image velocimetry between two pictures",
-                       description="CIV (thesis eqs 3.1-3.7) between A and B: 8-bit pictures, or two grit "
-                                   "snapshots which are rendered first (tracers mode, supersample 4 by "
-                                   "default). Writes an .npz with rows, cols (zone centres), dx, dy "
-                                   "(raw, px, right/up), cmax, weight, dx_fa, dy_fa (averaged).")
+                       description="CIV between A and B: 8-bit pictures, or two grit snapshots which are "
+                                   "rendered first (tracers mode, supersample 4, the thesis' pixel size by "
+                                   "default). Writes an .npz with rows, cols (zone centres), dx, dy (raw, px, "
+                                   "right/up), cmax, weight, dx_fa, dy_fa (final field: validated for multipass, "
+                                   "averaged by eqs 3.6-3.7 for thesis) and status (multipass: 0 measured, "
+                                   "1 replaced, 2 masked). Warns when the displacement approaches the search "
+                                   "range and says which frame spacing to use.")
     p.add_argument("a", help="first picture (.png/.tif) or snapshot (.h5)")
     p.add_argument("b", help="second picture or snapshot")
     p.add_argument("-o", "--output", required=True, help="output .npz")
-    p.add_argument("--plot", help="also draw white arrows of the averaged field over picture A (.png)")
+    p.add_argument("--plot", help="also draw white arrows of the final field over picture A (.png)")
     p.add_argument("--arrow-step", type=int, default=16, help="pixels between arrows in --plot (default 16)")
+    p.add_argument("--dt", type=float, default=None,
+                   help="time between the pictures [s], for the frame-spacing advice (snapshots: their times)")
     _add_civ_opts(p)
-    _add_render_opts(p, 512, 1024, "tracers", 4)
+    _add_civ_picture_opts(p)
 
     p = sub.add_parser("civ-check", help="CIV of rendered snapshots vs simulated grain motion",
                        description="Render two snapshots, run CIV and report alpha = <|angle(u_civ, u_sim)|> "
-                                   "where grains move DMIN-DMAX diameters between the frames.")
+                                   "where grains move DMIN-DMAX diameters between the frames, over all CIV "
+                                   "vectors and over the interior (away from the cell walls). Warns when the "
+                                   "displacement approaches the search range and says which frame spacing "
+                                   "to use.")
     p.add_argument("a")
     p.add_argument("b")
     p.add_argument("--dmin", type=float, default=0.9, help="min displacement in diameters (default 0.9)")
     p.add_argument("--dmax", type=float, default=3.2, help="max displacement in diameters (default 3.2)")
     p.add_argument("--compare", choices=("final", "raw"), default="final",
-                   help="compare the averaged (default) or the raw CIV field")
+                   help="compare the final (default) or the raw CIV field")
+    p.add_argument("--sim-window", type=int, default=None,
+                   help="box over which the grains' displacement is averaged, px (default: the last zone)")
+    p.add_argument("--interior-margin", type=int, default=None,
+                   help="interior = centres at least this far from the picture edges, px (default: half the "
+                        "last zone plus its search)")
     p.add_argument("--json", help="write the results to this file")
-    _add_civ_opts(p)
-    _add_render_opts(p, 512, 1024, "tracers", 4)
+    _add_civ_opts(p, both=True)
+    _add_civ_picture_opts(p)
 
     p = sub.add_parser("stats", help="velocity histograms and wave numbers of one snapshot")
     p.add_argument("snapshot")
@@ -241,29 +322,43 @@ def _cmd_animate(a):
     return 0
 
 
-def _load_picture(path, a):
+def _civ_inputs(a):
+    """Pictures A and B and what the frame-spacing advice needs: the time
+    between them, the pixel size [m] and the grain diameter [m] (None for
+    pictures, except --dt)."""
+    from .civ import thesis_picture_size
     from .io import read_image, read_snapshot
-    from .render import render_snapshot
+    from .render import Camera, render_snapshot
 
-    if path.lower().endswith((".h5", ".hdf5")):
-        mode = a.mode if a.mode != "layers" else "tracers"
-        return render_snapshot(read_snapshot(path, velocity=False), a.width, a.height, mode, a.supersample)
-    return read_image(path)
+    snaps = [p.lower().endswith((".h5", ".hdf5")) for p in (a.a, a.b)]
+    if any(snaps) and not all(snaps):
+        raise GritFormatError("give two pictures or two snapshots, not one of each")
+    if not all(snaps):
+        return read_image(a.a), read_image(a.b), a.dt, None, None
+    sa, sb = read_snapshot(a.a, velocity=False), read_snapshot(a.b, velocity=False)
+    tw, th = thesis_picture_size(sa.cell_width, sa.cell_height)
+    w = tw if a.width is None else a.width
+    h = th if a.height is None else a.height
+    mode = a.mode if a.mode != "layers" else "tracers"
+    cam = Camera.for_snapshot(sa, w, h)
+    dt = a.dt if a.dt is not None else sb.time - sa.time
+    return (render_snapshot(sa, w, h, mode, a.supersample), render_snapshot(sb, w, h, mode, a.supersample),
+            dt, (cam.sx, cam.sy), sa.grain_diameter)
 
 
 def _cmd_civ(a):
-    from .civ import civ
+    from .civ import civ, displacement_check
 
-    img_a = _load_picture(a.a, a)
-    img_b = _load_picture(a.b, a)
+    img_a, img_b, dt, pixel, diameter = _civ_inputs(a)
     if img_a.ndim != 2 or img_a.shape != img_b.shape:
         raise GritFormatError(f"pictures differ in shape: {img_a.shape} and {img_b.shape}")
-    res = civ(img_a, img_b, **_civ_kwargs(a))
+    res = civ(img_a, img_b, method=a.method, **_civ_kwargs(a, a.method))
     res.save(a.output)
-    ok = res.valid
-    print(f"{a.output}: {res.dx.shape[1]} x {res.dx.shape[0]} zone centres, {int(ok.sum())} valid, "
-          f"CIV {res.seconds:.2f} s; median (dx, dy) = ({np.nanmedian(res.dx_fa):.3g}, "
-          f"{np.nanmedian(res.dy_fa):.3g}) px (right, up)")
+    ok = np.isfinite(res.dx_fa)
+    print(f"{a.output}: {a.method}, {img_a.shape[1]} x {img_a.shape[0]} px picture, {res.dx.shape[1]} x "
+          f"{res.dx.shape[0]} zone centres, {int(ok.sum())} valid, CIV {res.seconds:.2f} s; median (dx, dy) = "
+          f"({np.nanmedian(res.dx_fa):.3g}, {np.nanmedian(res.dy_fa):.3g}) px (right, up)")
+    _warn(displacement_check(res, dt, pixel, diameter)["warnings"])
     if a.plot:
         _plot_arrows(img_a, res, a.plot, a.arrow_step)
     return 0
@@ -296,16 +391,45 @@ def _plot_arrows(img, res, out, step):
 
 def _cmd_civ_check(a):
     from .civ import civ_vs_simulation
+    from .io import read_snapshot
 
-    kw = _civ_kwargs(a)
-    r = civ_vs_simulation(a.a, a.b, width=a.width, height=a.height,
-                          mode=a.mode if a.mode != "layers" else "tracers", supersample=a.supersample,
-                          dmin=a.dmin, dmax=a.dmax, compare=a.compare, **kw)
-    out = {k: r[k] for k in ("alpha_deg", "median_deg", "n_points", "n_centres",
-                             "magnitude_ratio_median", "civ_seconds")}
-    out["pixel_size_m"] = list(r["pixel_size"])
-    out["civ_params"] = r["civ"].params
-    return _emit_json(out, a.json)
+    sa, sb = read_snapshot(a.a, velocity=False), read_snapshot(a.b, velocity=False)
+    methods = ("multipass", "thesis") if a.method == "both" else (a.method,)
+    results = {}
+    for method in methods:
+        r = civ_vs_simulation(sa, sb, width=a.width, height=a.height,
+                              mode=a.mode if a.mode != "layers" else "tracers", supersample=a.supersample,
+                              dmin=a.dmin, dmax=a.dmax, compare=a.compare, method=method,
+                              sim_window=a.sim_window, interior_margin=a.interior_margin,
+                              **_civ_kwargs(a, method))
+        out = {k: r[k] for k in ("method", "alpha_deg", "median_deg", "n_points", "alpha_interior_deg",
+                                 "median_interior_deg", "n_points_interior", "interior_margin_px", "n_centres",
+                                 "magnitude_ratio_median", "civ_seconds", "sim_window", "location")}
+        out["picture_size"] = list(r["picture_size"])
+        out["pixel_size_m"] = list(r["pixel_size"])
+        out["civ_params"] = r["civ"].params
+        out["spacing"] = r["spacing"]
+        out["sim_spacing"] = r["sim_spacing"]
+        out["warnings"] = r["spacing"]["warnings"] + [f"from the grains' own displacement: {m}"
+                                                      for m in r["sim_spacing"]["warnings"]]
+        _warn([f"{method}: {m}" for m in out["warnings"]])
+        results[method] = out
+    _note_pixel_size(r["pixel_size"], r["picture_size"], sa)
+    return _emit_json(results if a.method == "both" else results[a.method], a.json)
+
+
+def _note_pixel_size(pixel, size, snap):
+    """Note when the pictures' pixels differ from the thesis' camera by more than 20 %."""
+    from .civ import THESIS_PIXEL, thesis_picture_size
+
+    ratio = max(pixel[0] / THESIS_PIXEL[0], pixel[1] / THESIS_PIXEL[1])
+    ratio_min = min(pixel[0] / THESIS_PIXEL[0], pixel[1] / THESIS_PIXEL[1])
+    if ratio > 1.2 or ratio_min < 1 / 1.2:
+        tw, th = thesis_picture_size(snap.cell_width, snap.cell_height)
+        _warn([f"the {size[0]} x {size[1]} px pictures have {pixel[0] * 1e6:.3g} x {pixel[1] * 1e6:.3g} um pixels, "
+               f"the thesis' camera {THESIS_PIXEL[0] * 1e6:.3g} x {THESIS_PIXEL[1] * 1e6:.3g} um: displacements in px "
+               f"scale with the inverse pixel size (the default, {tw} x {th} px for this cell, has the thesis' "
+               f"pixel size)"], "note")
 
 
 def _cmd_stats(a):
