@@ -903,15 +903,20 @@ def bad_fraction(res: CIVResult) -> dict:
     """Fraction of the textured windows whose correlation found no peak
     inside the search or gave an outlier of the normalised median test.
     Multipass: windows of the first pass without a peak inside the search
-    (does the search reach?), and both kinds in the last pass;
+    (does the search reach?), and both kinds in each later pass (where the
+    first estimate was wrong, the second pass's search around it fails;
+    the first pass's own outliers are not counted, as a coarse window
+    meets them in a strong but smooth gradient);
     thesis: the raw field tested with neighbours one zone apart, with an
     acceptable fluctuation of 1 px for integer peaks (their resolution: a
     one-pixel step between neighbours is not an outlier) and the usual
     0.1 px with a sub-pixel fit."""
     if res.params.get("method") == "multipass":
-        first, last = res.params["passes"][0], res.params["passes"][-1]
-        return dict(first_pass=first["no_peak"] / max(1, first["textured"]),
-                    last_pass=(last["no_peak"] + last["outliers"]) / max(1, last["textured"]))
+        passes = res.params["passes"]
+        out = dict(first_pass=passes[0]["no_peak"] / max(1, passes[0]["textured"]))
+        for i, p in enumerate(passes[1:], start=2):
+            out[f"pass_{i}"] = (p["no_peak"] + p["outliers"]) / max(1, p["textured"])
+        return out
     k = max(1, int(res.params["zone"]) // int(res.params["stride"]))
     out = normalized_median_test(res.dx, res.dy, k, eps=1.0 if res.params.get("subpixel") is None else 0.1)
     return dict(raw_field=float(out.sum()) / max(1, int(np.isfinite(res.dx).sum())))

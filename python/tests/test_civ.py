@@ -494,10 +494,15 @@ def test_multipass_uniform_shift_bias_is_the_interpolation_bias():
         er = -res.dy_fa - shift[1]
         ok = np.isfinite(ex)
         assert ok.mean() > 0.5
+        pred = _deformation_bias(tex, shift)[0]
+        rms = np.sqrt(np.mean(ex[ok] ** 2 + er[ok] ** 2))
+        print(f"shift {shift}: mean error ({ex[ok].mean():+.5f}, {er[ok].mean():+.5f}) px, predicted bias "
+              f"({pred[0]:+.5f}, {pred[1]:+.5f}), bound {bound:.5f} + 4 SE ({4 * _block_se(ex[ok], 23):.5f}, "
+              f"{4 * _block_se(er[ok], 23):.5f}), RMS {rms:.4f} px")
         for err in (ex[ok], er[ok]):
             se = _block_se(err, 23)
             assert abs(err.mean()) < bound + 4 * se, (shift, err.mean(), bound, se)
-        assert np.sqrt(np.mean(ex[ok] ** 2 + er[ok] ** 2)) < 0.1
+        assert rms < 0.1
 
 
 def _affine_texture(tex, shape, F):
@@ -553,6 +558,8 @@ def test_multipass_affine_fields(field):
             sums = np.bincount(np.unique(block, return_inverse=True)[1], contrib[jcoef])
             se = np.sqrt(np.sum(sums ** 2))
             tol = B * np.abs(P[jcoef]).sum() + 4 * se
+            print(f"{field}: M[{comp},{jcoef - 1}] = {coef[jcoef]:+.6f}, true {M[comp, jcoef - 1]:+.6f}, "
+                  f"tolerance {tol:.6f} (B = {B:.5f} px); RMS {np.sqrt(np.mean(err ** 2)):.4f} px")
             assert abs(coef[jcoef] - M[comp, jcoef - 1]) < tol, (field, comp, jcoef, coef[jcoef], tol)
             assert tol < 0.1 * max(abs(th), g)  # the test is sharp: better than 10 % of the gradient
 
@@ -584,6 +591,7 @@ def test_multipass_particle_images(field):
     ttx = (F[0, 0] - 1) * Ct + F[0, 1] * Rt + shift[0]  # the thesis' vectors sit at frame A
     tty = F[1, 0] * Ct + (F[1, 1] - 1) * Rt + shift[1]
     rms_th = np.sqrt(np.nanmean((th_res.dx_fa - ttx) ** 2 + (-th_res.dy_fa - tty) ** 2))
+    print(f"particle images, {field}: RMS error multipass {rms:.4f} px, thesis {rms_th:.3f} px")
     assert rms_th > 2 * rms
 
 
