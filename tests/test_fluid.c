@@ -2,6 +2,7 @@ static const char help[] = "Darcy coupling (incompressible limit), verification:
                            "  1. deposition conserves solid area and grain momentum exactly (round-off);\n"
                            "  2. a uniform plug of grains falls at U = kappa (rho_m - rho_f) g rho_s / mu, and with the\n"
                            "     implicit coupling relaxes to it by the exponential law at any tau/dt (1/100, 10; mu = 1 Pa s);\n"
+                           "     -fluid_coupling auto switches between explicit and implicit with the drag time;\n"
                            "  3. an invalid grain (outside the cell, NaN velocity) stops with a clear error.\n"
                            "Runs on any number of ranks.\n";
 /* Plug (docs/verification.md): a square lattice of grains of spacing (hx/2, hy/2)
@@ -59,7 +60,7 @@ static PetscErrorCode Plug(PetscInt *fails)
   char      opts[1024];
   PetscFunctionBeginUser;
   /* W = 16 node spacings, H = 96; a band of 48 grain rows (24 node spacings) from 40 h */
-  PetscCall(PetscSNPrintf(opts, sizeof(opts), "-cell_width %.17g -cell_height %.17g -grain_diameter %.17g -grain_spread 0 -grain_density 2500 -fluid_density 1065 -fluid_model darcy -fluid_viscosity 2.26e-3 -grain_stiffness 50 -init_type none -da_grid_x 17 -da_grid_y 97 -pressure_ksp_rtol 1e-12 -dem_steps_per_contact 20 -grain_count %d",
+  PetscCall(PetscSNPrintf(opts, sizeof(opts), "-cell_width %.17g -cell_height %.17g -grain_diameter %.17g -grain_spread 0 -grain_density 2500 -fluid_density 1065 -fluid_model darcy -fluid_viscosity 2.26e-3 -grain_stiffness 50 -init_type none -da_grid_x 17 -da_grid_y 97 -pressure_ksp_rtol 1e-12 -dem_steps_per_contact 20 -fluid_coupling implicit -grain_count %d",
                           16 * 2.5 * d, 96 * 2.5 * d, d, 32 * ny));
   PetscCall(MakeSim(opts, &sim));
   hx = sim->dem.dom.hx;
@@ -116,7 +117,7 @@ static PetscErrorCode PlugLaw(PetscReal ratio, PetscReal mu_given, PetscInt nste
   PetscInt  nx = 32, ny = 48;
   char      opts[1024], base[1024];
   PetscFunctionBeginUser;
-  PetscCall(PetscSNPrintf(base, sizeof(base), "-cell_width %.17g -cell_height %.17g -grain_diameter %.17g -grain_spread 0 -grain_density 2500 -fluid_density 1065 -fluid_model darcy -grain_stiffness 50 -init_type none -da_grid_x 17 -da_grid_y 97 -pressure_ksp_rtol 1e-12 -dem_steps_per_contact 20 -grain_count %d",
+  PetscCall(PetscSNPrintf(base, sizeof(base), "-cell_width %.17g -cell_height %.17g -grain_diameter %.17g -grain_spread 0 -grain_density 2500 -fluid_density 1065 -fluid_model darcy -grain_stiffness 50 -init_type none -da_grid_x 17 -da_grid_y 97 -pressure_ksp_rtol 1e-12 -dem_steps_per_contact 20 -fluid_coupling implicit -grain_count %d",
                           16 * 2.5 * d, 96 * 2.5 * d, d, 32 * ny));
   PetscCall(MakeSim(base, &sim)); /* the time step and the band's rho_s, kappa: they do not depend on mu */
   hx    = sim->dem.dom.hx;
@@ -159,6 +160,61 @@ static PetscErrorCode PlugLaw(PetscReal ratio, PetscReal mu_given, PetscInt nste
   }
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "plug relaxation, implicit coupling: tau = %g dt (mu = %.4g Pa s, U = %.6e m/s), %" PetscInt_FMT " steps: largest deviation from the discrete exponential law %.2e |U| (bound 1e-4)\n", (double)ratio, (double)mu, (double)U, nsteps, (double)worst));
   if (!(worst <= 1e-4)) (*fails)++;
+  PetscCall(GritSimDestroy(&sim));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* -fluid_coupling auto on the band: at tau = dt/10 every solve is implicit and the band is at U
+ * after two steps; with the viscosity lowered to tau = 3 dt (set between steps, as a compacting
+ * packing changes tau) the solve after the next one is explicit, and the band relaxes to the new
+ * U (the explicit factor 1 - dt/tau per step: 3e-11 after 60 steps); raised back to tau = dt/10,
+ * the explicit solve sees the drag time of its fields and is done implicitly at once (an explicit
+ * one would be unstable), and the band is at U again two steps later. */
+static PetscErrorCode AutoSwitch(PetscInt *fails)
+{
+  GritSim         sim;
+  PetscReal       hx, hy, d = 1.4e-4, a, rs, kappa, dt, mu0;
+  PetscInt        nx = 32, ny = 48;
+  const PetscReal ratios[3] = {0.1, 3, 0.1};
+  const PetscInt  steps[3]  = {3, 60, 3};
+  char            opts[1024];
+  PetscFunctionBeginUser;
+  PetscCall(PetscSNPrintf(opts, sizeof(opts), "-cell_width %.17g -cell_height %.17g -grain_diameter %.17g -grain_spread 0 -grain_density 2500 -fluid_density 1065 -fluid_model darcy -grain_stiffness 50 -init_type none -da_grid_x 17 -da_grid_y 97 -pressure_ksp_rtol 1e-12 -dem_steps_per_contact 20 -grain_count %d",
+                          16 * 2.5 * d, 96 * 2.5 * d, d, 32 * ny));
+  PetscCall(MakeSim(opts, &sim));
+  hx    = sim->dem.dom.hx;
+  hy    = sim->dem.dom.hy;
+  a     = 0.5 * d;
+  dt    = sim->dem.dt;
+  rs    = sim->fl->f3d * 4 * PETSC_PI * a * a / (hx * hy);
+  kappa = sim->fl->a_perm * sim->fl->a_perm * PetscPowRealInt(1 - rs, 3) / (9 * sim->fl->K_cc * rs * rs);
+  mu0   = sim->dem.par.rho_m * kappa * rs / dt; /* tau = dt */
+  sim->fl->mu = mu0 / ratios[0];
+  {
+    PetscInt id = 0;
+    for (PetscInt j = 0; j < ny; j++)
+      for (PetscInt i = 0; i < nx; i++) PetscCall(GritDemAddGrain(&sim->dem, id++, (i + 0.5) * 0.5 * hx, 40 * hy + (j + 0.5) * 0.5 * hy, 0, 0, a));
+  }
+  PetscCall(GritSimPrime(sim));
+  for (PetscInt ph = 0; ph < 3; ph++) {
+    const PetscInt    imp0 = sim->fl->nimplicit, n0 = sim->fl->nsolves;
+    const GritGrains *g    = &sim->dem.gr;
+    PetscReal         U, dev = 0;
+    PetscBool         ok;
+    sim->fl->mu = mu0 / ratios[ph];
+    U           = -kappa * (sim->dem.par.rho_m - sim->dem.par.rho_f) * sim->dem.par.g * rs / sim->fl->mu;
+    for (PetscInt n = 0; n < steps[ph]; n++) PetscCall(GritSimStep(sim));
+    for (PetscInt i = 0; i < g->nown; i++) {
+      const PetscInt row = g->in[GI_ID][i] / nx;
+      if (row < 20 || row > ny - 21) continue;
+      dev = PetscMax(dev, PetscAbsReal(g->re[GR_VY][i] - U));
+    }
+    PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &dev, 1, MPIU_REAL, MPIU_MAX, PETSC_COMM_WORLD));
+    /* implicit phases: every solve implicit; the explicit phase: all but the first one or two (the switch waits for the fields) */
+    ok = (PetscBool)(dev <= 1e-4 * PetscAbsReal(U) && (ratios[ph] < 1 ? sim->fl->implicit && sim->fl->nimplicit - imp0 == sim->fl->nsolves - n0 : !sim->fl->implicit && sim->fl->nimplicit - imp0 <= 2));
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "auto coupling, tau = %g dt, %" PetscInt_FMT " steps: %" PetscInt_FMT " of %" PetscInt_FMT " solves implicit, last %s; interior grains at U within %.2e |U| (bound 1e-4): %s\n", (double)ratios[ph], steps[ph], sim->fl->nimplicit - imp0, sim->fl->nsolves - n0, sim->fl->implicit ? "implicit" : "explicit", (double)(dev / PetscAbsReal(U)), ok ? "ok" : "FAILED"));
+    if (!ok) (*fails)++;
+  }
   PetscCall(GritSimDestroy(&sim));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -228,6 +284,7 @@ int main(int argc, char **argv)
   PetscCall(PlugLaw(0.01, 0, 6, &fails)); /* tau = dt / 100 */
   PetscCall(PlugLaw(10, 0, 40, &fails));  /* tau = 10 dt */
   PetscCall(PlugLaw(0, 1.0, 20, &fails)); /* mu = 1 Pa s (pure glycerol is 1.4) */
+  PetscCall(AutoSwitch(&fails));
   PetscCall(Invalid(&fails));
   PetscCall(VanishingRhs(&fails));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s\n", fails ? "FAILED" : "PASSED"));

@@ -27,15 +27,19 @@ typedef struct {
   PetscInt           gxs, gys, gxm;
 } Held;
 
-/* IMP (a compile-time constant at each call): the implicit coupling deposits, besides the
+/* IMP, FR (compile-time constants at each call): the implicit coupling deposits, besides the
  * velocity v (the half-step velocity, the output's grain velocity), the end-of-interval velocity
  * w = s (v + theta Delta a) of each grain, a = F/m the acceleration of the non-fluid forces, theta
  * fitted to the drag time at the grain and s the plate-drag factor (docs/model.md, "Implicit
  * drag"), and the weight theta Delta s of the pressure response; both per grain, so that the
  * rate of change of the deposited solid area sums to zero over the grid (a node-wise factor
- * would not, and the pressure equation would lose its compatibility). The explicit coupling
- * deposits the predicted velocities vp. held: the fields of the last solve, for tau at the grain. */
-static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFluid fl, const GritDem *dem, PetscReal Delta, const Held *held, PetscReal tot[3], const int IMP)
+ * would not, and the pressure equation would lose its compatibility). With plate friction (FR)
+ * the prediction is that of the friction limiter over the interval, linearised about the end
+ * velocity with the last pressure: a grain whose speed the cap theta Delta F_cap/m would stop
+ * stays (w = 0, no response), a sliding one loses theta Delta F_cap/m along its motion. The
+ * explicit coupling deposits the predicted velocities vp. held: the fields of the last solve,
+ * for tau and the last pressure gradient at the grain. */
+static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFluid fl, const GritDem *dem, PetscReal Delta, const Held *held, PetscReal tot[3], const int IMP, const int FR)
 {
   const GritDomain *dom = fl->dom;
   const GritGrains *g   = &dem->gr;
@@ -45,14 +49,14 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
   const PetscReal   cpd = fl->plate_drag ? 12 * fl->mu / (fl->h * fl->h) : 0, rhof = fl->added_mass ? fl->rho_f : 0;
   const PetscReal  *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R];
   const PetscReal  *vx = IMP ? g->re[GR_VX] : g->re[GR_VPX], *vy = IMP ? g->re[GR_VY] : g->re[GR_VPY];
-  const PetscReal  *fx = g->fx, *fy = g->fy, *minv = g->minv;
+  const PetscReal  *fx = g->fx, *fy = g->fy, *minv = g->minv, *fcap = g->fcap;
   PetscFunctionBeginUser;
   PetscCall(VecSet(fl->Gloc, 0));
   PetscCall(DMDAGetGhostCorners(fl->daf, &gxs, &gys, NULL, &gxm, &gym, NULL));
   PetscCall(DMDAVecGetArrayDOF(fl->daf, fl->Gloc, &a));
   for (PetscInt p = 0; p < g->nown; p++) {
     PetscInt        i, j;
-    PetscReal       tx, ty, wvx = vx[p], wvy = vy[p], ads = 0;
+    PetscReal       tx, ty, wvx = vx[p], wvy = vy[p], rp = 0;
     const PetscReal S = PETSC_PI * r[p] * r[p], V = S * h;
     GritGridCell(x[p], y[p], ihx, ihy, dom->Mx, dom->My, &i, &j, &tx, &ty);
     PetscCheck(i >= gxs && i + 1 < gxs + gxm && j >= gys && j + 1 < gys + gym, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Grain %" PetscInt_FMT " at (%g, %g) m is outside the ghosted grid of its rank", g->in[GI_ID][p], (double)x[p], (double)y[p]);
@@ -61,13 +65,31 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
       const PetscReal    w00 = (1 - tx) * (1 - ty), w10 = tx * (1 - ty), w01 = (1 - tx) * ty, w11 = tx * ty;
       const PetscReal    rs  = w00 * n00[GF_RS] + w10 * n10[GF_RS] + w01 * n01[GF_RS] + w11 * n11[GF_RS];
       const PetscReal    kmu = w00 * n00[GF_KMU] + w10 * n10[GF_KMU] + w01 * n01[GF_KMU] + w11 * n11[GF_KMU];
-      const PetscReal    rsc = PetscMin(PetscMax(rs, rsmin), rsmax), phi = 1 - PetscMin(rs, rsmax);
-      const PetscReal    rhoe = fl->rho_m + rhof * phi / rsc;
-      const PetscReal    itau = 1 / (rhoe * kmu * rsc), ipd = cpd / (rsc * rhoe);
-      const PetscReal    ad = FittedTheta(Delta * (itau + ipd)) * Delta, s = 1 / (1 + ad * ipd);
-      wvx = s * (vx[p] + ad * fx[p] * minv[p]);
-      wvy = s * (vy[p] + ad * fy[p] * minv[p]);
-      ads = ad * s;
+      /* as the forces (forces.c) see them: 1/max(rs, rs_min) in the pressure force, the plate drag and the added mass */
+      const PetscReal    rsf = PetscMax(rs, rsmin), phi = 1 - PetscMin(rs, rsmax);
+      const PetscReal    rhoe = fl->rho_m + rhof * phi / rsf;
+      const PetscReal    itau = 1 / (rhoe * kmu * rsf), ipd = cpd / (rsf * rhoe);
+      PetscReal          ad = FittedTheta(Delta * (itau + ipd)) * Delta;
+      wvx = vx[p] + ad * fx[p] * minv[p];
+      wvy = vy[p] + ad * fy[p] * minv[p];
+      if (FR) {
+        const PetscReal gx = ((n10[GF_P] - n00[GF_P]) * (1 - ty) + (n11[GF_P] - n01[GF_P]) * ty) * ihx;
+        const PetscReal gy = ((n01[GF_P] - n00[GF_P]) * (1 - tx) + (n11[GF_P] - n10[GF_P]) * tx) * ihy;
+        const PetscReal c  = ad / (rhoe * rsf); /* the last pressure force over the interval, per unit gradient */
+        const PetscReal ex = wvx - c * gx, ey = wvy - c * gy, e = PetscSqrtReal(ex * ex + ey * ey), dv = ad * fcap[p] * minv[p];
+        if (e <= dv) wvx = wvy = ad = 0;
+        else {
+          wvx -= dv * ex / e;
+          wvy -= dv * ey / e;
+        }
+      }
+      {
+        const PetscReal s = 1 / (1 + ad * ipd);
+        wvx *= s;
+        wvy *= s;
+        /* v_end = w - r grad p: the pressure force and the plate drag of the Darcy fluid velocity over the interval */
+        rp = ad * s * (1 / (rhoe * rsf) - kmu * ipd / phi);
+      }
     }
     {
       const PetscReal w[4]  = {(1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty};
@@ -84,8 +106,20 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
         if (IMP) {
           n[GF_WX] += w[k] * V * wvx;
           n[GF_WY] += w[k] * V * wvy;
-          n[GF_AB] += w[k] * V * ads;
+          n[GF_AB] += w[k] * V * rp;
         }
+      }
+      if (IMP) { /* the grain's element of the response operator, into the rows of its four nodes */
+        const PetscReal fs = fl->f3d * S * rp;
+        PetscReal       M[4][4];
+        PetscScalar    *na = a[j][i], *nb = a[j][i + 1], *nc = a[j + 1][i], *nd = a[j + 1][i + 1];
+        for (PetscInt k = 0; k < 4; k++)
+          for (PetscInt l = k; l < 4; l++) M[k][l] = M[l][k] = fs * (wx[k] * wx[l] + wy[k] * wy[l]);
+        /* a = (i, j), b = (i+1, j), c = (i, j+1), d = (i+1, j+1) */
+        na[GF_GC] += M[0][0], na[GF_GE] += M[0][1], na[GF_GN] += M[0][2], na[GF_GNE] += M[0][3];
+        nb[GF_GC] += M[1][1], nb[GF_GW] += M[1][0], nb[GF_GNW] += M[1][2], nb[GF_GN] += M[1][3];
+        nc[GF_GC] += M[2][2], nc[GF_GE] += M[2][3], nc[GF_GS] += M[2][0], nc[GF_GSE] += M[2][1];
+        nd[GF_GC] += M[3][3], nd[GF_GW] += M[3][2], nd[GF_GS] += M[3][1], nd[GF_GSW] += M[3][0];
       }
     }
     tot[0] += S;
@@ -98,7 +132,8 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
 }
 
 /* Grid fields from the grains. Delta: the interval the next pressure acts (implicit coupling);
- * 0: the fields alone (the first ones of an implicit run, from which its drag times come). */
+ * 0: the fields alone (explicit coupling; before an implicit deposition without fields of a
+ * last solve, those from which its drag times come). */
 PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem, PetscReal Delta)
 {
   const GritDomain *dom = fl->dom;
@@ -116,10 +151,11 @@ PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem, PetscReal Delt
     PetscCall(VecCopy(fl->Gloc, last));
     PetscCall(DMDAGetGhostCorners(fl->daf, &held.gxs, &held.gys, NULL, &held.gxm, NULL, NULL));
     PetscCall(VecGetArrayRead(last, &held.a));
-    PetscCall(DepositKernel(fl, dem, Delta, &held, tot, 1));
+    if (dem->pl.on && dem->mode == GRIT_DEM_RUN) PetscCall(DepositKernel(fl, dem, Delta, &held, tot, 1, 1));
+    else PetscCall(DepositKernel(fl, dem, Delta, &held, tot, 1, 0));
     PetscCall(VecRestoreArrayRead(last, &held.a));
     PetscCall(DMRestoreLocalVector(fl->daf, &last));
-  } else PetscCall(DepositKernel(fl, dem, Delta, NULL, tot, 0));
+  } else PetscCall(DepositKernel(fl, dem, Delta, NULL, tot, 0, 0));
   PetscCall(VecSet(fl->G, 0));
   PetscCall(DMLocalToGlobal(fl->daf, fl->Gloc, ADD_VALUES, fl->G));
   PetscCallMPI(MPIU_Allreduce(tot, fl->dep_grains, 3, MPIU_REAL, MPIU_SUM, dom->comm));
@@ -135,7 +171,7 @@ PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem, PetscReal Delt
         PetscScalar    *n    = a[j][i];
         const PetscReal area = GritControlArea(hx, hy, i, j, dom->Mx, dom->My);
         const PetscReal phi2 = PetscRealPart(n[GF_RS]) / area, rs = fl->f3d * phi2;
-        const PetscReal rsc  = PetscMin(PetscMax(rs, fl->rs_min), fl->rs_max), phi = 1 - PetscMin(rs, fl->rs_max);
+        const PetscReal rsc  = PetscMin(PetscMax(rs, fl->rs_min), fl->rs_max);
         const PetscReal V    = PetscRealPart(n[GF_KMU]);
         fl->dep_grid[0] += PetscRealPart(n[GF_RS]);
         fl->dep_grid[1] += PetscRealPart(n[GF_UX]);
@@ -145,12 +181,10 @@ PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem, PetscReal Delt
         n[GF_UX]   = V > 0 ? n[GF_UX] / V : 0;
         n[GF_UY]   = V > 0 ? n[GF_UY] / V : 0;
         n[GF_KMU]  = a2 * PetscPowRealInt(1 - rsc, 3) / (rsc * rsc);
-        if (imp) { /* AB = <theta Delta s> b, b = 1/(rho_e rs) - (kappa/mu) (plate-drag rate) / phi */
-          const PetscReal rhoe = fl->rho_m + (fl->added_mass ? fl->rho_f * phi / rsc : 0);
-          const PetscReal ipd  = fl->plate_drag ? 12 * fl->mu / (fl->h * fl->h * rsc * rhoe) : 0;
+        if (imp) {
           n[GF_WX] = V > 0 ? n[GF_WX] / V : 0;
           n[GF_WY] = V > 0 ? n[GF_WY] / V : 0;
-          n[GF_AB] = V > 0 ? n[GF_AB] / V * (1 / (rhoe * rsc) - PetscRealPart(n[GF_KMU]) * ipd / phi) : 0;
+          n[GF_AB] = V > 0 ? n[GF_AB] / V : 0;
         } else {
           n[GF_WX] = n[GF_UX];
           n[GF_WY] = n[GF_UY];
@@ -163,23 +197,28 @@ PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem, PetscReal Delt
   PetscCall(DMDAVecRestoreArrayDOF(fl->daf, fl->G, &a));
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, fl->dep_grid, 3, MPIU_REAL, MPIU_SUM, dom->comm));
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &fl->tau_min, 1, MPIU_REAL, MPIU_MIN, dom->comm));
-  if (fl->implicit && !imp) PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc)); /* the fields the next deposit reads */
   PetscCall(PetscLogEventEnd(GritFluidLog.deposit, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The Poisson coefficient: kappa/mu, plus with the implicit coupling the response AB of the
- * grains' end velocity to the pressure gradient (the Darcy constraint on v_end = W - AB grad p). */
+/* The Poisson coefficient: kappa/mu; with the implicit coupling plus phi AB, the response of the
+ * flux of phi v_end through the faces (v_end = W - AB grad p, the node part of the right-hand
+ * side), the response of its grain part (the rate of change of the deposited area) being the
+ * grain operator G the pressure adds (GF_GC...; docs/model.md, "Implicit drag"). */
 PetscErrorCode GritFluidCoefficient(GritFluid fl)
 {
   PetscFunctionBeginUser;
   PetscCall(VecStrideGather(fl->G, GF_KMU, fl->kmu, INSERT_VALUES));
   if (fl->implicit) {
-    Vec ab;
-    PetscCall(DMGetGlobalVector(fl->dom->da, &ab));
-    PetscCall(VecStrideGather(fl->G, GF_AB, ab, INSERT_VALUES));
-    PetscCall(VecAXPY(fl->kmu, 1.0, ab));
-    PetscCall(DMRestoreGlobalVector(fl->dom->da, &ab));
+    const PetscScalar *a;
+    PetscScalar       *c;
+    PetscInt           n;
+    PetscCall(VecGetLocalSize(fl->kmu, &n));
+    PetscCall(VecGetArrayRead(fl->G, &a));
+    PetscCall(VecGetArray(fl->kmu, &c));
+    for (PetscInt k = 0; k < n; k++) c[k] += (1 - PetscRealPart(a[GF_NF * k + GF_RS])) * a[GF_NF * k + GF_AB];
+    PetscCall(VecRestoreArray(fl->kmu, &c));
+    PetscCall(VecRestoreArrayRead(fl->G, &a));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -24,10 +24,10 @@ static const GritOption FluidOpts[] = {
   {"-plate_drag", GRIT_OPT_BOOL, F(plate_drag), 0, 0, NULL, 0, 0, 0, "-", "Fluid-plate friction 12 mu v_f / h per unit plate area", NULL, NULL},
   {"-solve_every", GRIT_OPT_INT, F(solve_every), 0, 1, NULL, 1, INFINITY, 0, "steps", "Largest number of grain steps between pressure solves", NULL, NULL},
   {"-bulk_modulus", GRIT_OPT_REAL, F(K_T), 0, INFINITY, NULL, 0, INFINITY, GRIT_OPT_LO_OPEN | GRIT_OPT_INF, "Pa", "Fluid bulk modulus K_T = 1/beta_T: a number (ideal gas: the ambient pressure, 101325 for air) or inf (incompressible: Poisson solver, no TS)", NULL, NULL},
-  {"-coupling", GRIT_OPT_ENUM, F(coupling), 0, 0, NULL, 0, 0, 0, "-", "Drag coupling: implicit (the pressure force acts on the grain velocities at the end of the solve interval; stable at any viscosity), explicit (the held pressure of the grain velocities at the solve; needs the interval below the drag time), auto (implicit, explicit when compressible)", Couplings, "auto, implicit (incompressible only), explicit"},
-  {"-solve_tol", GRIT_OPT_REAL, F(solve_tol), 0, 0, "0 (every -fluid_solve_every steps)", 0, 1, 0, "-", "Implicit coupling: solve when the pressure is estimated to change by this fraction of its range since the last solve (from the change between the last two solves), at most every -fluid_solve_every steps; 0: every -fluid_solve_every steps", NULL, NULL},
+  {"-coupling", GRIT_OPT_ENUM, F(coupling), 0, 0, NULL, 0, 0, 0, "-", "Drag coupling: explicit (the pressure of the grain velocities at the solve, held; needs the interval below twice the drag time), implicit (the pressure of the grain velocities at the end of the solve interval; stable at any viscosity), auto (at each solve: explicit while the smallest drag time is at least dt, else implicit; explicit when compressible)", Couplings, "auto, implicit (incompressible only), explicit"},
+  {"-solve_tol", GRIT_OPT_REAL, F(solve_tol), 0, 0, "0 (every -fluid_solve_every steps)", 0, 1, 0, "-", "Solve when the pressure is estimated to change by this fraction of its range since the last solve (from the change between the last two solves), within the other two limits; 0: every -fluid_solve_every steps, capped by the drag time", NULL, NULL},
   {"-extrapolate", GRIT_OPT_BOOL, F(extrapolate), 0, 0, NULL, 0, 0, 0, "-", "Between solves, extrapolate the pressure linearly in time from the last two solves (where the drag is not stiff) instead of holding it", NULL, NULL},
-  {"-solve_tau_fraction", GRIT_OPT_REAL, F(tau_frac), 0, 1, NULL, 0, 2, GRIT_OPT_LO_OPEN, "-", "Explicit coupling: solve at least every this fraction of the smallest drag relaxation time rho_m kappa rho_s / mu", NULL, NULL},
+  {"-solve_tau_fraction", GRIT_OPT_REAL, F(tau_frac), 0, 1, NULL, 0, 2, GRIT_OPT_LO_OPEN, "-", "Solve at least every this fraction of the smallest drag relaxation time rho_m kappa rho_s / mu (at least every step): the explicit coupling's stability limit is 2, the implicit coupling's accuracy needs it too (docs/model.md, \"Implicit drag\")", NULL, NULL},
 };
 #undef F
 const GritOptionTable GritFluidOptions = {"fluid_", "Interstitial fluid (Darcy)", FluidOpts, GRIT_NOPTS(FluidOpts), NULL};
@@ -57,8 +57,9 @@ PetscErrorCode GritFluidSetFromOptions(GritFluid fl)
   PetscCheck(fl->rho_f >= 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -fluid_density = %g is out of range: allowed [0, grain density) kg/m^3", (double)fl->rho_f);
   PetscCheck(!fl->added_mass || fl->rho_f > 0, comm, PETSC_ERR_ARG_INCOMP, "-fluid_added_mass needs -fluid_density > 0");
   if (fl->K_T >= 1e300) fl->K_T = PETSC_INFINITY;
-  PetscCheck(!(fl->coupling == 1 && fl->K_T < PETSC_INFINITY), comm, PETSC_ERR_ARG_INCOMP, "Option -fluid_coupling implicit needs the incompressible pressure (-fluid_bulk_modulus inf); the compressible pressure couples explicitly (allowed: auto, explicit)");
-  fl->implicit = (PetscBool)(fl->coupling != 2 && !(fl->K_T < PETSC_INFINITY));
+  PetscCheck(!(fl->coupling == GRIT_COUPLING_IMPLICIT && fl->K_T < PETSC_INFINITY), comm, PETSC_ERR_ARG_INCOMP, "Option -fluid_coupling implicit needs the incompressible pressure (-fluid_bulk_modulus inf); the compressible pressure couples explicitly (allowed: auto, explicit)");
+  if (fl->K_T < PETSC_INFINITY && fl->coupling == GRIT_COUPLING_AUTO) fl->coupling = GRIT_COUPLING_EXPLICIT;
+  fl->implicit = (PetscBool)(fl->coupling == GRIT_COUPLING_IMPLICIT);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -111,7 +112,13 @@ static PetscErrorCode Solve(GritFluid fl, PetscReal t)
     PetscInt its;
     PetscCall(GritFluidPoissonRHS(fl));
     PetscCall(PetscLogEventBegin(GritFluidLog.pressure, 0, 0, 0, 0));
-    PetscCall(GritPressureSetCoefficient(fl->poisson, fl->kmu));
+    if (fl->implicit) { /* the grains' response operator, rows GF_GC ... GF_GSW */
+      static const PetscInt from[GF_NG] = {GF_GC, GF_GE, GF_GW, GF_GN, GF_GS, GF_GNE, GF_GNW, GF_GSE, GF_GSW}, to[GF_NG] = {0, 1, 2, 3, 4, 5, 6, 7, 8};
+      Vec                   g;
+      PetscCall(GritPressureGetCouplingVec(fl->poisson, &g));
+      PetscCall(VecStrideSubSetGather(fl->G, GF_NG, from, to, g, INSERT_VALUES));
+      PetscCall(GritPressureSetCoupledCoefficient(fl->poisson, fl->kmu, g));
+    } else PetscCall(GritPressureSetCoefficient(fl->poisson, fl->kmu));
     PetscCall(GritPressureSolve(fl->poisson, fl->rhs, fl->p));
     PetscCall(PetscLogEventEnd(GritFluidLog.pressure, 0, 0, 0, 0));
     PetscCall(GritPressureGetStats(fl->poisson, &its, NULL, NULL));
@@ -125,22 +132,40 @@ static PetscErrorCode Solve(GritFluid fl, PetscReal t)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The deposition and the interval of a solve. The pressure of a solve acts on the velocities from
+ * the second half kick of this step to the first half kick of the step of the next solve: K dt
+ * (at t0, K dt + dt/2). Explicit: the fields, then the interval from their drag times. Implicit:
+ * the interval first (from the drag times of the last fields), then the deposition over it. Auto
+ * chooses at each solve: explicit while the smallest drag time tau_min is at least dt (then it is
+ * the more accurate of the two: docs/model.md), implicit below; an implicit run returns to
+ * explicit once tau_min >= 2 dt, so that a tau_min near dt does not switch at every solve. */
+static PetscErrorCode DepositForSolve(GritFluid fl, GritDem *dem)
+{
+  const PetscBool prime = (PetscBool)(dem->t_forces == dem->t);
+  PetscFunctionBeginUser;
+  if (fl->coupling == GRIT_COUPLING_AUTO && fl->implicit && fl->tau_min >= 2 * dem->dt) fl->implicit = PETSC_FALSE;
+  if (!fl->implicit || !fl->nsolves) { /* the fields (an implicit run's first ones give the drag times at the grains) */
+    PetscCall(GritFluidDeposit(fl, dem, 0));
+    if (fl->coupling == GRIT_COUPLING_AUTO) fl->implicit = (PetscBool)(fl->tau_min < dem->dt);
+    if (!fl->implicit) {
+      PetscCall(GritFluidScheduleNext(fl, dem));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+    PetscCall(VecStrideScatter(fl->p, GF_P, fl->G, INSERT_VALUES)); /* the fields the implicit deposition reads */
+    PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  }
+  PetscCall(GritFluidScheduleNext(fl, dem));
+  PetscCall(GritFluidDeposit(fl, dem, (fl->interval + (prime ? 0.5 : 0)) * dem->dt));
+  fl->nimplicit++;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritFluidStep(GritFluid fl, GritDem *dem)
 {
   PetscFunctionBeginUser;
   if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
   if (GritFluidSolveDue(fl, dem)) {
-    /* the pressure of this solve acts on the velocities from the second half kick of this step
-       to the first half kick of the step of the next solve: K dt (at t0, K dt + dt/2) */
-    const PetscBool prime = (PetscBool)(dem->t_forces == dem->t);
-    if (fl->implicit) { /* the interval first: the deposition needs it */
-      PetscCall(GritFluidScheduleNext(fl, dem));
-      if (!fl->nsolves) PetscCall(GritFluidDeposit(fl, dem, 0)); /* the first fields, for the drag times at the grains */
-      PetscCall(GritFluidDeposit(fl, dem, (fl->interval + (prime ? 0.5 : 0)) * dem->dt));
-    } else { /* the interval from the drag times of these fields */
-      PetscCall(GritFluidDeposit(fl, dem, 0));
-      PetscCall(GritFluidScheduleNext(fl, dem));
-    }
+    PetscCall(DepositForSolve(fl, dem));
     PetscCall(Solve(fl, dem->t_forces));
     PetscCall(GritFluidScheduleUpdate(fl, dem));
   } else if (fl->extrapolate) PetscCall(GritFluidExtrapolate(fl, dem));
@@ -155,6 +180,7 @@ PetscErrorCode GritFluidGetStats(GritFluid fl, GritFluidStats *s)
   s->interval     = fl->interval;
   s->tau_min      = fl->tau_min;
   s->nsolves      = fl->nsolves;
+  s->nimplicit    = fl->nimplicit;
   s->kspits       = fl->kspits;
   s->compressible = (PetscBool)(fl->compress != NULL);
   if (fl->compress && fl->nsolves) {
@@ -335,9 +361,10 @@ PetscErrorCode GritFluidView(GritFluid fl, PetscViewer v)
     PetscFunctionReturn(PETSC_SUCCESS);
   }
   PetscCall(PetscViewerASCIIPrintf(v, "Fluid: %s Darcy, mu %g Pa s, Carman-Kozeny K %g, a %g m, rho_s clamped to [%g, %g], 3-D factor %g; pressure force %s, fluid-plate drag %s, added mass %s; %s coupling, solve at most every %" PetscInt_FMT " steps", fl->compress ? "compressible" : "incompressible", (double)fl->mu,
-                                   (double)fl->K_cc, (double)fl->a_perm, (double)fl->rs_min, (double)fl->rs_max, (double)fl->f3d, fl->pressure_force ? "on" : "off", fl->plate_drag ? "on" : "off", fl->added_mass ? "on" : "off", fl->implicit ? "implicit" : "explicit", fl->solve_every));
-  if (!fl->implicit) PetscCall(PetscViewerASCIIPrintf(v, " and every %g of the drag relaxation time", (double)fl->tau_frac));
-  else if (fl->solve_tol > 0) PetscCall(PetscViewerASCIIPrintf(v, ", when the pressure changes by %g of its range", (double)fl->solve_tol));
+                                   (double)fl->K_cc, (double)fl->a_perm, (double)fl->rs_min, (double)fl->rs_max, (double)fl->f3d, fl->pressure_force ? "on" : "off", fl->plate_drag ? "on" : "off", fl->added_mass ? "on" : "off", Couplings[fl->coupling], fl->solve_every));
+  PetscCall(PetscViewerASCIIPrintf(v, " and every %g of the drag relaxation time", (double)fl->tau_frac));
+  if (fl->coupling == GRIT_COUPLING_AUTO) PetscCall(PetscViewerASCIIPrintf(v, " (auto: explicit while the drag time is at least dt, else implicit)"));
+  if (fl->solve_tol > 0) PetscCall(PetscViewerASCIIPrintf(v, ", when the pressure changes by %g of its range", (double)fl->solve_tol));
   PetscCall(PetscViewerASCIIPrintf(v, "%s\n", fl->extrapolate ? "; extrapolated between solves" : ""));
   if (fl->compress) PetscCall(GritCompressView(fl->compress, v));
   else PetscCall(GritPressureView(fl->poisson, v));
@@ -387,7 +414,7 @@ static PetscErrorCode FluidFingerprint(void *ctx, GritFingerprint *fp)
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_plate_drag", "-fluid_plate_drag", fl->plate_drag));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_solve_every", "-fluid_solve_every", fl->solve_every));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_tau_fraction", "-fluid_solve_tau_fraction", fl->tau_frac));
-  PetscCall(GritFingerprintAdd(fp, "scene_fluid_coupling", "-fluid_coupling (implicit 1, explicit 0)", fl->implicit));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_coupling", "-fluid_coupling (auto 0, implicit 1, explicit 2)", fl->coupling));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_solve_tol", "-fluid_solve_tol", fl->solve_tol));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_extrapolate", "-fluid_extrapolate", fl->extrapolate));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_bulk_modulus", "-fluid_bulk_modulus (Pa; inf: incompressible)", fl->K_T < PETSC_INFINITY ? fl->K_T : -1));
@@ -418,13 +445,15 @@ typedef struct {
   const char *rname[12];
 } Counters;
 
-static void CountersOf(GritFluid fl, PetscInt *pc_since, PetscInt *pc_built, Counters *c)
+static void CountersOf(GritFluid fl, PetscInt *implicit, PetscInt *pc_since, PetscInt *pc_built, Counters *c)
 {
   c->nint = c->nreal = 0;
   c->ival[c->nint] = &fl->next_solve, c->iname[c->nint++] = "next_solve";
   c->ival[c->nint] = &fl->interval, c->iname[c->nint++] = "interval";
   c->ival[c->nint] = &fl->nsolves, c->iname[c->nint++] = "nsolves";
   c->ival[c->nint] = &fl->kspits, c->iname[c->nint++] = "kspits";
+  c->ival[c->nint] = &fl->nimplicit, c->iname[c->nint++] = "implicit_solves";
+  c->ival[c->nint] = implicit, c->iname[c->nint++] = "implicit";
   c->rval[c->nreal] = &fl->tau_min, c->rname[c->nreal++] = "tau_min";
   c->rval[c->nreal] = &fl->change, c->rname[c->nreal++] = "pressure_change";
   c->rval[c->nreal] = &fl->t_solve[0], c->rname[c->nreal++] = "solve_time_previous";
@@ -445,20 +474,24 @@ static void CountersOf(GritFluid fl, PetscInt *pc_since, PetscInt *pc_built, Cou
 static PetscErrorCode FluidSave(void *ctx, PetscViewer v)
 {
   GritFluid   fl = (GritFluid)ctx;
-  Vec         vec[5], cbuild = NULL;
+  Vec         vec[5], cbuild = NULL, gbuild = NULL;
   const char *name[5];
-  PetscInt    n = StateVecs(fl, vec, name), since = 0, built = 0;
+  PetscInt    n = StateVecs(fl, vec, name), since = 0, built = 0, imp, coupled;
   PetscBool   b = PETSC_FALSE;
   Counters    c;
   PetscFunctionBeginUser;
   if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
-  if (fl->poisson) PetscCall(GritPressureGetHistory(fl->poisson, &cbuild, &since, &b));
-  built = b;
-  CountersOf(fl, &since, &built, &c);
+  if (fl->poisson) PetscCall(GritPressureGetHistory(fl->poisson, &cbuild, &gbuild, &since, &b));
+  built   = b;
+  coupled = gbuild != NULL;
+  imp   = fl->implicit;
+  CountersOf(fl, &imp, &since, &built, &c);
   PetscCall(PetscViewerHDF5PushGroup(v, "/fluid"));
   for (PetscInt k = 0; k < n; k++) PetscCall(ViewNamed(vec[k], name[k], v, PETSC_FALSE));
   if (cbuild) PetscCall(ViewNamed(cbuild, "pressure_pc_coefficient", v, PETSC_FALSE));
+  if (gbuild) PetscCall(ViewNamed(gbuild, "pressure_pc_coupling", v, PETSC_FALSE));
   PetscCall(PetscViewerHDF5PopGroup(v));
+  PetscCall(PetscViewerHDF5WriteAttribute(v, "/fluid", "pressure_pc_coupled", PETSC_INT, &coupled));
   for (PetscInt k = 0; k < c.nint; k++) PetscCall(PetscViewerHDF5WriteAttribute(v, "/fluid", c.iname[k], PETSC_INT, c.ival[k]));
   for (PetscInt k = 0; k < c.nreal; k++) PetscCall(PetscViewerHDF5WriteAttribute(v, "/fluid", c.rname[k], PETSC_REAL, c.rval[k]));
   if (fl->compress && fl->nsolves > 0) PetscCall(GritCompressResetHistory(fl->compress, fl->Gloc));
@@ -468,23 +501,30 @@ static PetscErrorCode FluidSave(void *ctx, PetscViewer v)
 static PetscErrorCode FluidLoad(void *ctx, PetscViewer v)
 {
   GritFluid   fl = (GritFluid)ctx;
-  Vec         vec[5], cbuild = NULL;
+  Vec         vec[5], cbuild = NULL, gbuild = NULL;
   const char *name[5];
-  PetscInt    n = StateVecs(fl, vec, name), since = 0, built = 0;
+  PetscInt    n = StateVecs(fl, vec, name), since = 0, built = 0, imp = 0, coupled = 0;
   PetscBool   b;
   Counters    c;
   PetscFunctionBeginUser;
   if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
-  if (fl->poisson) PetscCall(GritPressureGetHistory(fl->poisson, &cbuild, &since, &b));
-  CountersOf(fl, &since, &built, &c);
+  if (fl->poisson) {
+    PetscCall(GritPressureGetHistory(fl->poisson, &cbuild, &gbuild, &since, &b));
+    PetscCall(PetscViewerHDF5ReadAttribute(v, "/fluid", "pressure_pc_coupled", PETSC_INT, NULL, &coupled));
+    if (coupled) PetscCall(GritPressureGetCouplingVec(fl->poisson, &gbuild));
+  }
+  CountersOf(fl, &imp, &since, &built, &c);
   PetscCall(PetscViewerHDF5PushGroup(v, "/fluid"));
   for (PetscInt k = 0; k < n; k++) PetscCall(ViewNamed(vec[k], name[k], v, PETSC_TRUE));
   if (cbuild) PetscCall(ViewNamed(cbuild, "pressure_pc_coefficient", v, PETSC_TRUE));
+  if (coupled) PetscCall(ViewNamed(gbuild, "pressure_pc_coupling", v, PETSC_TRUE));
+  else gbuild = NULL;
   PetscCall(PetscViewerHDF5PopGroup(v));
   for (PetscInt k = 0; k < c.nint; k++) PetscCall(PetscViewerHDF5ReadAttribute(v, "/fluid", c.iname[k], PETSC_INT, NULL, c.ival[k]));
   for (PetscInt k = 0; k < c.nreal; k++) PetscCall(PetscViewerHDF5ReadAttribute(v, "/fluid", c.rname[k], PETSC_REAL, NULL, c.rval[k]));
+  fl->implicit = (PetscBool)imp;
   PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
-  if (fl->poisson) PetscCall(GritPressureSetHistory(fl->poisson, cbuild, since, (PetscBool)built));
+  if (fl->poisson) PetscCall(GritPressureSetHistory(fl->poisson, cbuild, gbuild, since, (PetscBool)built));
   if (fl->compress && fl->nsolves > 0) PetscCall(GritCompressResetHistory(fl->compress, fl->Gloc));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -20,6 +20,7 @@ typedef struct {
   PetscInt  interval;  /* grain steps between the last two solves */
   PetscReal tau_min;   /* smallest drag relaxation time of the last fields (s) */
   PetscInt  nsolves;   /* pressure solves (compressible: fluid steps) so far */
+  PetscInt  nimplicit; /* of which with the implicit coupling */
   PetscInt  kspits;    /* Krylov iterations so far */
   PetscBool compressible;
   PetscReal mass_drift; /* compressible: relative change of the fluid mass since the first solve */

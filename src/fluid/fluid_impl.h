@@ -5,6 +5,8 @@
 #include "pressure.h"
 #include "compress.h"
 
+typedef enum { GRIT_COUPLING_AUTO, GRIT_COUPLING_IMPLICIT, GRIT_COUPLING_EXPLICIT } GritCoupling;
+
 struct _n_GritFluid {
   MPI_Comm comm;
   /* -fluid_ */
@@ -19,10 +21,10 @@ struct _n_GritFluid {
   PetscInt  solve_every;    /* largest number of grain steps between pressure solves */
   PetscReal tau_frac;       /* solve at least every tau_frac * tau_min / dt steps */
   PetscReal K_T;            /* bulk modulus (Pa); inf: incompressible */
-  PetscInt  coupling;       /* 0 auto, 1 implicit, 2 explicit */
+  PetscInt  coupling;       /* GritCoupling */
   PetscReal solve_tol;      /* relative change of the pressure per interval the schedule allows; 0: fixed interval */
   PetscBool extrapolate;    /* the pressure between solves extrapolated linearly in time */
-  PetscBool on, implicit;
+  PetscBool on, implicit;   /* implicit: the coupling of the current (last) solve */
   /* grid (borrowed from the engine) and fields */
   const GritDomain *dom;
   PetscReal         h, rho_m; /* plate gap, grain density: from the engine */
@@ -39,7 +41,7 @@ struct _n_GritFluid {
   PetscReal tau_min; /* smallest drag relaxation time rho_m kappa rho_s / mu of the last fields (s) */
   /* statistics */
   PetscReal mass0; /* compressible: fluid mass at the first solve (m^2) */
-  PetscInt  nsolves, kspits, nchecked;
+  PetscInt  nsolves, nimplicit, kspits, nchecked;
   PetscReal dep_grains[3], dep_grid[3]; /* last deposition: solid area, momentum (V v) over grains and over nodes */
 };
 

@@ -11,8 +11,13 @@
                    velocity at the end of the solve interval before the new pressure acts
                    (w = s (v + theta Delta a) per grain), with the explicit coupling u (m/s)
    GF_DRS          d/dt of the deposited solid area by those velocities (m^2/s)
-   GF_AB           implicit coupling: the response of the end velocity to -grad p (m^2/(Pa s)); 0 explicit */
-enum { GF_RS, GF_KMU, GF_UX, GF_UY, GF_P, GF_PHI2, GF_DRS, GF_WX, GF_WY, GF_AB, GF_NF };
+   GF_AB           implicit coupling: the response r of the end velocity to -grad p, averaged like u
+                   (m^2/(Pa s)); 0 explicit
+   GF_GC ... GF_GSW implicit coupling: the row of the grains' response operator at the node, the
+                   coefficients of the node itself and its eight neighbours (E, W, N, S, NE, NW,
+                   SE, SW): G_kl = f3d sum_p S_p r_p grad s_k(x_p) . grad s_l(x_p) (m^2/(Pa s)) */
+enum { GF_RS, GF_KMU, GF_UX, GF_UY, GF_P, GF_PHI2, GF_DRS, GF_WX, GF_WY, GF_AB, GF_GC, GF_GE, GF_GW, GF_GN, GF_GS, GF_GNE, GF_GNW, GF_GSE, GF_GSW, GF_NF };
+#define GF_NG 9 /* GF_GC ... GF_GSW */
 
 /* the fields a snapshot holds (/fields/<name>): one table for the writer, the XDMF index and,
    through the file's field_names attribute, gritpy */

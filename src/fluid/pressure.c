@@ -21,6 +21,10 @@
 struct _n_GritPressure {
   MPI_Comm     comm;
   DM           da; /* internal STAR DMDA with the caller's layout (vectors are interchangeable) */
+  DM           da9, dag; /* created on the first coupled operator: BOX DMDA (9-point matrix), 9-dof DMDA (the coupling rows) */
+  Mat          A5, A9;   /* the 5-point operator and the coupled 9-point one; A is the one in use */
+  Vec          g, gbuild; /* the coupling rows of the caller, and those of the last preconditioner build (NULL: none) */
+  PetscBool    coupled_build; /* the last preconditioner build was of the coupled operator */
   PetscInt     Mx, My;
   PetscReal    hx, hy;
   Mat          A; /* A / cscale */
@@ -262,6 +266,46 @@ static PetscErrorCode CreateKSP(GritPressure P)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static PetscErrorCode CreateOperator(GritPressure P, DM da, Mat *A)
+{
+  PetscFunctionBeginUser;
+  PetscCall(DMCreateMatrix(da, A));
+  PetscCall(PetscObjectSetName((PetscObject)*A, "GritPressureOperator"));
+  PetscCall(MatSetOption(*A, MAT_SYMMETRIC, PETSC_TRUE));
+  PetscCall(MatSetOption(*A, MAT_SYMMETRY_ETERNAL, PETSC_TRUE));
+  PetscCall(MatSetNullSpace(*A, P->nsp));
+  PetscCall(MatSetTransposeNullSpace(*A, P->nsp));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* the coupled operator's DMDAs, matrix and vectors, on first use */
+static PetscErrorCode CouplingSetUp(GritPressure P)
+{
+  const PetscInt *lx, *ly;
+  PetscInt        px, py;
+  PetscFunctionBeginUser;
+  if (P->da9) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(DMDAGetInfo(P->da, NULL, NULL, NULL, NULL, &px, &py, NULL, NULL, NULL, NULL, NULL, NULL, NULL));
+  PetscCall(DMDAGetOwnershipRanges(P->da, &lx, &ly, NULL));
+  PetscCall(DMDACreate2d(P->comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_BOX, P->Mx, P->My, px, py, 1, 1, lx, ly, &P->da9));
+  PetscCall(DMSetUp(P->da9));
+  PetscCall(DMDACreate2d(P->comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_STAR, P->Mx, P->My, px, py, GRIT_PRESSURE_NCOUPLING, 0, lx, ly, &P->dag));
+  PetscCall(DMSetUp(P->dag));
+  PetscCall(CreateOperator(P, P->da9, &P->A9));
+  PetscCall(DMCreateGlobalVector(P->dag, &P->g));
+  PetscCall(VecDuplicate(P->g, &P->gbuild));
+  PetscCall(VecSet(P->gbuild, 0.0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureGetCouplingVec(GritPressure P, Vec *g)
+{
+  PetscFunctionBeginUser;
+  PetscCall(CouplingSetUp(P));
+  *g = P->g;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritPressureCreate(DM da, PetscReal hx, PetscReal hy, GritPressure *Pout)
 {
   GritPressure     P;
@@ -303,13 +347,9 @@ PetscErrorCode GritPressureCreate(DM da, PetscReal hx, PetscReal hy, GritPressur
   P->halvings = m;
   PetscCall(DMSetRefineLevel(P->da, m));
 
-  PetscCall(DMCreateMatrix(P->da, &P->A));
-  PetscCall(PetscObjectSetName((PetscObject)P->A, "GritPressureOperator"));
-  PetscCall(MatSetOption(P->A, MAT_SYMMETRIC, PETSC_TRUE));
-  PetscCall(MatSetOption(P->A, MAT_SYMMETRY_ETERNAL, PETSC_TRUE));
   PetscCall(MatNullSpaceCreate(comm, PETSC_TRUE, 0, NULL, &P->nsp));
-  PetscCall(MatSetNullSpace(P->A, P->nsp));
-  PetscCall(MatSetTransposeNullSpace(P->A, P->nsp));
+  PetscCall(CreateOperator(P, P->da, &P->A5));
+  P->A = P->A5;
   PetscCall(DMCreateGlobalVector(P->da, &P->b));
   PetscCall(VecDuplicate(P->b, &P->r));
   PetscCall(VecDuplicate(P->b, &P->e));
@@ -321,25 +361,34 @@ PetscErrorCode GritPressureCreate(DM da, PetscReal hx, PetscReal hy, GritPressur
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode GritPressureSetCoefficient(GritPressure P, Vec c)
+/* A = the 5-point FV operator of c, plus with coupling the rows g (GRIT_PRESSURE_NCOUPLING values
+ * per node: the node's own coefficient and those of its neighbours E, W, N, S, NE, NW, SE, SW;
+ * rows that sum to zero and a symmetric matrix, as the caller's grain operator is). */
+static PetscErrorCode Assemble(GritPressure P, Vec c, Vec g)
 {
   Vec            cl;
-  PetscScalar  **ca;
+  PetscScalar  **ca, ***ga = NULL;
   PetscReal      cmin, csum, ih;
   PetscInt       xs, ys, xm, ym, imin;
   const PetscInt Mx = P->Mx, My = P->My;
+  Mat            A = g ? P->A9 : P->A5;
   PetscFunctionBeginUser;
   PetscCall(VecMin(c, &imin, &cmin));
   PetscCheck(cmin > 0 && !PetscIsInfOrNanReal(cmin), P->comm, PETSC_ERR_ARG_OUTOFRANGE, "Coefficient kappa/mu = %g m^2/(Pa s) at node %" PetscInt_FMT " (global index) is out of range: allowed > 0", (double)cmin, imin);
   PetscCall(VecSum(c, &csum));
   PetscCheck(!PetscIsInfOrNanReal(csum), P->comm, PETSC_ERR_FP, "Coefficient kappa/mu contains Inf or NaN");
-  /* is a preconditioner build due with this update? */
-  if (!P->built) P->needsetup = PETSC_TRUE;
+  /* is a preconditioner build due with this update? (always when the operator changes kind) */
+  if (!P->built || A != P->A) P->needsetup = PETSC_TRUE;
   else if (++P->since_build >= P->reuse_n) P->needsetup = PETSC_TRUE;
+  P->A = A;
   /* the scale changes only with a rebuild, so a reused preconditioner (and its smoothers'
    * eigenvalue bounds) keeps matching the stored operator up to the physical change */
   if (P->needsetup || !P->have_coef) P->cscale = P->scale ? csum / (PetscReal)(Mx * My) : 1.0;
-  if (P->needsetup) PetscCall(VecCopy(c, P->cbuild));
+  if (P->needsetup) {
+    PetscCall(VecCopy(c, P->cbuild));
+    if (g) PetscCall(VecCopy(g, P->gbuild));
+    P->coupled_build = (PetscBool)(g != NULL);
+  }
   ih = 1.0 / P->cscale;
 
   PetscCall(PetscLogEventBegin(GP_Assemble, 0, 0, 0, 0));
@@ -347,6 +396,7 @@ PetscErrorCode GritPressureSetCoefficient(GritPressure P, Vec c)
   PetscCall(DMGetLocalVector(P->da, &cl));
   PetscCall(DMGlobalToLocal(P->da, c, INSERT_VALUES, cl));
   PetscCall(DMDAVecGetArray(P->da, cl, &ca));
+  if (g) PetscCall(DMDAVecGetArrayDOFRead(P->dag, g, &ga));
   PetscCall(DMDAGetCorners(P->da, &xs, &ys, NULL, &xm, &ym, NULL));
   for (PetscInt j = ys; j < ys + ym; j++) {
     const PetscReal wy = GritEdgeFactor(j, My);
@@ -354,8 +404,8 @@ PetscErrorCode GritPressureSetCoefficient(GritPressure P, Vec c)
       const PetscReal wx = GritEdgeFactor(i, Mx);
       const PetscReal tx = wy * P->hy / P->hx, ty = wx * P->hx / P->hy; /* face length / distance */
       const PetscReal c0 = PetscRealPart(ca[j][i]) * ih;
-      MatStencil      row = {0}, col[5] = {{0}};
-      PetscScalar     v[5];
+      MatStencil      row = {0}, col[9] = {{0}};
+      PetscScalar     v[9];
       PetscReal       diag = 0, cn, T;
       PetscInt        n = 1;
       row.i = i;
@@ -384,18 +434,50 @@ PetscErrorCode GritPressureSetCoefficient(GritPressure P, Vec c)
       }
       col[0] = row;
       v[0]   = diag;
-      PetscCall(MatSetValuesStencil(P->A, 1, &row, n, col, v, INSERT_VALUES));
+      if (g) { /* the coupling rows: E, W, N, S add to the FV entries (in the order above), the corners are new */
+        const PetscScalar *gr = ga[j][i];
+        const PetscInt     di[8] = {1, -1, 0, 0, 1, -1, 1, -1}, dj[8] = {0, 0, 1, -1, 1, 1, -1, -1};
+        v[0] += gr[0] * ih;
+        for (PetscInt k = 0; k < 8; k++) {
+          const PetscInt ii = i + di[k], jj = j + dj[k];
+          PetscInt       m;
+          if (ii < 0 || ii >= Mx || jj < 0 || jj >= My) continue;
+          for (m = 1; m < n; m++)
+            if (col[m].i == ii && col[m].j == jj) break;
+          if (m == n) {
+            col[n].i = ii; col[n].j = jj; v[n++] = 0;
+          }
+          v[m] += gr[1 + k] * ih;
+        }
+      }
+      PetscCall(MatSetValuesStencil(A, 1, &row, n, col, v, INSERT_VALUES));
     }
   }
+  if (g) PetscCall(DMDAVecRestoreArrayDOFRead(P->dag, g, &ga));
   PetscCall(DMDAVecRestoreArray(P->da, cl, &ca));
   PetscCall(DMRestoreLocalVector(P->da, &cl));
-  PetscCall(MatAssemblyBegin(P->A, MAT_FINAL_ASSEMBLY));
-  PetscCall(MatAssemblyEnd(P->A, MAT_FINAL_ASSEMBLY));
-  PetscCall(PetscLogFlops(34.0 * xm * ym));
+  PetscCall(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
+  PetscCall(PetscLogFlops((g ? 52.0 : 34.0) * xm * ym));
   PetscCall(PetscLogEventEnd(GP_Assemble, 0, 0, 0, 0));
 
   P->ncoef++;
   P->have_coef = PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureSetCoefficient(GritPressure P, Vec c)
+{
+  PetscFunctionBeginUser;
+  PetscCall(Assemble(P, c, NULL));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritPressureSetCoupledCoefficient(GritPressure P, Vec c, Vec g)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(g && g == P->g, P->comm, PETSC_ERR_ARG_WRONG, "GritPressureSetCoupledCoefficient: g must be the vector of GritPressureGetCouplingVec()");
+  PetscCall(Assemble(P, c, g));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -556,7 +638,12 @@ PetscErrorCode GritPressureDestroy(GritPressure *P)
   if (!*P) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(KSPDestroy(&(*P)->ksp));
   PetscCall(MatNullSpaceDestroy(&(*P)->nsp));
-  PetscCall(MatDestroy(&(*P)->A));
+  PetscCall(MatDestroy(&(*P)->A5));
+  PetscCall(MatDestroy(&(*P)->A9));
+  PetscCall(VecDestroy(&(*P)->g));
+  PetscCall(VecDestroy(&(*P)->gbuild));
+  PetscCall(DMDestroy(&(*P)->da9));
+  PetscCall(DMDestroy(&(*P)->dag));
   PetscCall(VecDestroy(&(*P)->b));
   PetscCall(VecDestroy(&(*P)->r));
   PetscCall(VecDestroy(&(*P)->e));
@@ -570,21 +657,26 @@ PetscErrorCode GritPressureDestroy(GritPressure *P)
 /* The history a restart needs: the coefficient of the last preconditioner build and the updates
  * since. GritPressureSetHistory rebuilds that preconditioner; the next GritPressureSetCoefficient
  * then decides about a rebuild exactly as the run that saved the history would have. */
-PetscErrorCode GritPressureGetHistory(GritPressure P, Vec *cbuild, PetscInt *since_build, PetscBool *built)
+PetscErrorCode GritPressureGetHistory(GritPressure P, Vec *cbuild, Vec *gbuild, PetscInt *since_build, PetscBool *built)
 {
   PetscFunctionBeginUser;
   *cbuild      = P->cbuild;
+  *gbuild      = P->coupled_build ? P->gbuild : NULL;
   *since_build = P->since_build;
   *built       = P->built;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode GritPressureSetHistory(GritPressure P, Vec cbuild, PetscInt since_build, PetscBool built)
+PetscErrorCode GritPressureSetHistory(GritPressure P, Vec cbuild, Vec gbuild, PetscInt since_build, PetscBool built)
 {
   PetscFunctionBeginUser;
   if (!built) PetscFunctionReturn(PETSC_SUCCESS);
   P->built = PETSC_FALSE;
-  PetscCall(GritPressureSetCoefficient(P, cbuild));
+  if (gbuild) {
+    PetscCall(CouplingSetUp(P));
+    if (gbuild != P->g) PetscCall(VecCopy(gbuild, P->g));
+    PetscCall(Assemble(P, cbuild, P->g));
+  } else PetscCall(Assemble(P, cbuild, NULL));
   PetscCall(GritPressureSetUp(P));
   P->since_build = since_build;
   P->ncoef--; /* the rebuild is not a coefficient update of the run */

@@ -1,15 +1,15 @@
 /* When the pressure is solved, and the pressure between solves.
  *
- * Explicit coupling: the pressure is held between solves, so the drag lags; the lag must stay
- * below the drag relaxation time (solving every 20 steps, 2.4 tau, went unstable in
- * water/glycerol). The interval is the user's upper bound -fluid_solve_every, capped at
- * -fluid_solve_tau_fraction of the smallest drag time of the fields.
- *
- * Implicit coupling: stable at any interval (docs/model.md, "Implicit drag"); the interval is
- * chosen by accuracy. After each solve the relative change of the pressure per grain step,
- * c = max|p_k - p_(k-1)| / max|p_k| / (steps between), estimates how far a held pressure
- * drifts; the next interval is the largest K <= -fluid_solve_every with K c <= -fluid_solve_tol,
- * growing at most twofold per solve (0: every -fluid_solve_every steps). */
+ * The interval K is the user's upper bound -fluid_solve_every, capped at -fluid_solve_tau_fraction
+ * of the smallest drag time tau_min of the fields (at least 1). Explicit coupling: the held
+ * pressure lets the drag lag, and a lag above 2 tau is unstable (every 20 steps, 3.6 tau, blew
+ * up in water/glycerol). Implicit coupling: stable at any interval, but a pressure held longer
+ * than tau no longer follows the contacts it stiffens (docs/model.md, "Implicit drag": the
+ * error grows with K, measured); so the same cap, and at tau_min < dt a solve every step.
+ * With -fluid_solve_tol > 0, after each solve the relative change of the pressure per grain
+ * step, c = max|p_k - p_(k-1)| / max|p_k| / (steps between), estimates how far a held pressure
+ * drifts; the next interval is also at most the largest K with K c <= -fluid_solve_tol, growing
+ * at most twofold per solve. */
 #include "fluid_impl.h"
 
 PetscBool GritFluidSolveDue(GritFluid fl, const GritDem *dem) { return (PetscBool)(dem->step >= fl->next_solve); }
@@ -18,13 +18,11 @@ PetscErrorCode GritFluidScheduleNext(GritFluid fl, const GritDem *dem)
 {
   PetscInt K = fl->solve_every;
   PetscFunctionBeginUser;
-  if (!fl->implicit) {
-    PetscCheck(fl->tau_min >= dem->dt, fl->comm, PETSC_ERR_ARG_OUTOFRANGE,
-               "The drag relaxation time rho_m kappa rho_s / mu = %g s is shorter than the grain time step dt = %g s (step %" PetscInt_FMT "): the explicit coupling of the %s pressure is unstable there. Lower -fluid_viscosity (%g Pa s) or the time step (-dem_steps_per_contact)%s",
-               (double)fl->tau_min, (double)dem->dt, dem->step, fl->compress ? "compressible" : "incompressible", (double)fl->mu, fl->compress ? "" : ", or use -fluid_coupling implicit");
-    K = PetscMin(K, (PetscInt)(fl->tau_frac * fl->tau_min / dem->dt));
-  }
-  else if (fl->solve_tol > 0) {
+  PetscCheck(fl->implicit || fl->tau_min >= dem->dt, fl->comm, PETSC_ERR_ARG_OUTOFRANGE,
+             "The drag relaxation time rho_m kappa rho_s / mu = %g s is shorter than the grain time step dt = %g s (step %" PetscInt_FMT "): the explicit coupling of the %s pressure is unstable there. Lower -fluid_viscosity (%g Pa s) or the time step (-dem_steps_per_contact)%s",
+             (double)fl->tau_min, (double)dem->dt, dem->step, fl->compress ? "compressible" : "incompressible", (double)fl->mu, fl->compress ? "" : ", or use -fluid_coupling auto or implicit");
+  if (fl->tau_frac * fl->tau_min < K * dem->dt) K = PetscMax(1, (PetscInt)(fl->tau_frac * fl->tau_min / dem->dt));
+  if (fl->solve_tol > 0) {
     const PetscInt grow = PetscMax(1, 2 * fl->interval);
     if (fl->nsolves < 2) K = 1; /* no estimate yet */
     else if (fl->change > 0) K = (PetscInt)PetscMin((PetscReal)K, PetscMin((PetscReal)grow, PetscFloorReal(fl->solve_tol / fl->change)));
@@ -39,7 +37,7 @@ PetscErrorCode GritFluidScheduleUpdate(GritFluid fl, const GritDem *dem)
 {
   PetscReal pmax, dmax;
   PetscFunctionBeginUser;
-  if (!fl->implicit || fl->nsolves < 2) PetscFunctionReturn(PETSC_SUCCESS);
+  if (fl->solve_tol <= 0 || fl->nsolves < 2) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(VecNorm(fl->p, NORM_INFINITY, &pmax));
   PetscCall(VecAXPY(fl->pprev, -1.0, fl->p)); /* pprev - p, restored below */
   PetscCall(VecNorm(fl->pprev, NORM_INFINITY, &dmax));

@@ -35,7 +35,7 @@ PetscErrorCode GritMonitorStep(GritSim sim, PetscBool force)
   PetscCall(GritFluidGetStats(sim->fl, &fs));
   if (GritFluidOn(sim->fl)) {
     size_t len;
-    PetscCall(PetscSNPrintf(fl, sizeof(fl), "  pressure every %" PetscInt_FMT " steps (tau_min %.2e s), %" PetscInt_FMT " solves, %.1f its/solve", fs.interval, (double)fs.tau_min, fs.nsolves, (double)fs.kspits / PetscMax(1, fs.nsolves)));
+    PetscCall(PetscSNPrintf(fl, sizeof(fl), "  pressure every %" PetscInt_FMT " steps (tau_min %.2e s), %" PetscInt_FMT " solves, %.1f its/solve, %" PetscInt_FMT " implicit", fs.interval, (double)fs.tau_min, fs.nsolves, (double)fs.kspits / PetscMax(1, fs.nsolves), fs.nimplicit));
     PetscCall(PetscStrlen(fl, &len));
     if (fs.compressible) PetscCall(PetscSNPrintf(fl + len, sizeof(fl) - len, ", fluid mass drift %.2e", (double)fs.mass_drift));
   }
