@@ -19,6 +19,7 @@ static const char help[] = "Darcy coupling (incompressible limit), verification:
 #include "run/run.h"
 #include "fluid/fluid_impl.h"
 #include <math.h>
+#include <string.h>
 
 static PetscErrorCode MakeSim(const char *opts, GritSim *sim)
 {
@@ -110,51 +111,88 @@ static PetscErrorCode Plug(PetscInt *fails)
  * (10 node spacings from the band's edges, whose disturbance is below 1e-4 there, as above) must
  * follow it within 1e-4 |U| at every step; for tau = dt/100 the band is at U (to e^-100) after
  * two steps: the terminal speed of a plug in one solve interval. */
+/* The band of the plug tests: 32 x 48 grains at half the node spacing in a 17 x 97-node cell, no
+ * contacts; with -fluid_coupling `coupling` and, if mu > 0, that viscosity */
+typedef struct {
+  PetscReal hx, hy, a, dt, rs, kappa;
+  PetscInt  nx, ny;
+} Band;
+
+static PetscErrorCode BandSim(const char *coupling, PetscReal mu, GritSim *sim, Band *b)
+{
+  const PetscReal d = 1.4e-4;
+  char            opts[1024];
+  PetscFunctionBeginUser;
+  b->nx = 32;
+  b->ny = 48;
+  PetscCall(PetscSNPrintf(opts, sizeof(opts), "-cell_width %.17g -cell_height %.17g -grain_diameter %.17g -grain_spread 0 -grain_density 2500 -fluid_density 1065 -fluid_model darcy -grain_stiffness 50 -init_type none -da_grid_x 17 -da_grid_y 97 -pressure_ksp_rtol 1e-12 -dem_steps_per_contact 20 -fluid_coupling %s -grain_count %d",
+                          16 * 2.5 * d, 96 * 2.5 * d, d, coupling, (int)(b->nx * b->ny)));
+  if (mu > 0) PetscCall(PetscSNPrintf(opts + strlen(opts), sizeof(opts) - strlen(opts), " -fluid_viscosity %.17g", (double)mu));
+  PetscCall(MakeSim(opts, sim));
+  b->hx    = (*sim)->dem.dom.hx;
+  b->hy    = (*sim)->dem.dom.hy;
+  b->a     = 0.5 * d;
+  b->dt    = (*sim)->dem.dt;
+  b->rs    = (*sim)->fl->f3d * 4 * PETSC_PI * b->a * b->a / (b->hx * b->hy);
+  b->kappa = (*sim)->fl->a_perm * (*sim)->fl->a_perm * PetscPowRealInt(1 - b->rs, 3) / (9 * (*sim)->fl->K_cc * b->rs * b->rs);
+  {
+    PetscInt id = 0;
+    for (PetscInt j = 0; j < b->ny; j++)
+      for (PetscInt i = 0; i < b->nx; i++) PetscCall(GritDemAddGrain(&(*sim)->dem, id++, (i + 0.5) * 0.5 * b->hx, 40 * b->hy + (j + 0.5) * 0.5 * b->hy, 0, 0, b->a));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* the largest |v_y - v| of the band's interior grains (10 node spacings from both edges), all ranks */
+static PetscErrorCode BandInteriorDeviation(GritSim sim, const Band *b, PetscReal v, PetscReal *dev)
+{
+  const GritGrains *g = &sim->dem.gr;
+  PetscFunctionBeginUser;
+  *dev = 0;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    const PetscInt row = g->in[GI_ID][i] / b->nx;
+    if (row < 20 || row > b->ny - 21) continue;
+    *dev = PetscMax(*dev, PetscAbsReal(g->re[GR_VY][i] - v));
+  }
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, dev, 1, MPIU_REAL, MPIU_MAX, PETSC_COMM_WORLD));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The implicit coupling on the same band, with the viscosity chosen so that the drag time is
+ * tau = ratio * dt: each solve makes the band's velocity relax over its interval exactly as the
+ * continuous law, v - U = (v0 - U) exp(-Delta/tau) (the fitted theta; docs/model.md, "Coupling of
+ * the drag"), whatever the ratio. With a solve every step (the first after the one at t0, whose
+ * pressure acts from t0 to the half step after t1: 1.5 dt, uniformly), the half-step velocities obey
+ *   v(1/2) = q / 3,  v(3/2) = q = U (1 - exp(-1.5 r)),
+ *   v(n+1/2) = U + (v(n-1/2) - U) exp(-r) (n >= 2),  r = dt / tau,
+ * and velocity Verlet's full-step velocity is v(n) = (v(n-1/2) + v(n+1/2)) / 2. Interior grains
+ * (10 node spacings from the band's edges, whose disturbance is below 1e-4 there, as above) must
+ * follow it within 1e-4 |U| at every step; for tau = dt/100 the band is at U (to e^-100) after
+ * two steps: the terminal speed of a plug in one solve interval. */
 static PetscErrorCode PlugLaw(PetscReal ratio, PetscReal mu_given, PetscInt nsteps, PetscInt *fails)
 {
   GritSim   sim;
-  PetscReal hx, hy, d = 1.4e-4, a, U, rs, kappa, dt, mu, vh, worst = 0;
-  PetscInt  nx = 32, ny = 48;
-  char      opts[1024], base[1024];
+  Band      b;
+  PetscReal U, mu, vh, worst = 0;
   PetscFunctionBeginUser;
-  PetscCall(PetscSNPrintf(base, sizeof(base), "-cell_width %.17g -cell_height %.17g -grain_diameter %.17g -grain_spread 0 -grain_density 2500 -fluid_density 1065 -fluid_model darcy -grain_stiffness 50 -init_type none -da_grid_x 17 -da_grid_y 97 -pressure_ksp_rtol 1e-12 -dem_steps_per_contact 20 -fluid_coupling implicit -grain_count %d",
-                          16 * 2.5 * d, 96 * 2.5 * d, d, 32 * ny));
-  PetscCall(MakeSim(base, &sim)); /* the time step and the band's rho_s, kappa: they do not depend on mu */
-  hx    = sim->dem.dom.hx;
-  hy    = sim->dem.dom.hy;
-  a     = 0.5 * d;
-  dt    = sim->dem.dt;
-  rs    = sim->fl->f3d * 4 * PETSC_PI * a * a / (hx * hy);
-  kappa = sim->fl->a_perm * sim->fl->a_perm * PetscPowRealInt(1 - rs, 3) / (9 * sim->fl->K_cc * rs * rs);
-  mu    = mu_given > 0 ? mu_given : sim->dem.par.rho_m * kappa * rs / (ratio * dt);
-  ratio = sim->dem.par.rho_m * kappa * rs / (mu * dt);
+  PetscCall(BandSim("implicit", 0, &sim, &b)); /* the time step and the band's rho_s, kappa: they do not depend on mu */
+  mu    = mu_given > 0 ? mu_given : sim->dem.par.rho_m * b.kappa * b.rs / (ratio * b.dt);
+  ratio = sim->dem.par.rho_m * b.kappa * b.rs / (mu * b.dt);
   PetscCall(GritSimDestroy(&sim));
-  PetscCall(PetscSNPrintf(opts, sizeof(opts), "%s -fluid_viscosity %.17g", base, (double)mu));
-  PetscCall(MakeSim(opts, &sim));
-  {
-    PetscInt id = 0;
-    for (PetscInt j = 0; j < ny; j++)
-      for (PetscInt i = 0; i < nx; i++) PetscCall(GritDemAddGrain(&sim->dem, id++, (i + 0.5) * 0.5 * hx, 40 * hy + (j + 0.5) * 0.5 * hy, 0, 0, a));
-  }
-  U = -kappa * (sim->dem.par.rho_m - sim->dem.par.rho_f) * sim->dem.par.g * rs / mu;
+  PetscCall(BandSim("implicit", mu, &sim, &b));
+  U = -b.kappa * (sim->dem.par.rho_m - sim->dem.par.rho_f) * sim->dem.par.g * b.rs / mu;
   PetscCall(GritSimPrime(sim));
   {
     const PetscReal r = 1 / ratio, e = PetscExpReal(-r);
     const PetscReal q = U * (1 - PetscExpReal(-1.5 * r));
     vh = q / 3;
     for (PetscInt n = 1; n <= nsteps; n++) {
-      const PetscReal   vn = vh, vh1 = n == 1 ? q : U + (vh - U) * e, expect = 0.5 * (vn + vh1);
-      const GritGrains *g  = &sim->dem.gr;
-      PetscReal         dev[2] = {0, 0};
+      const PetscReal vn = vh, vh1 = n == 1 ? q : U + (vh - U) * e, expect = 0.5 * (vn + vh1);
+      PetscReal       dev;
       PetscCall(GritSimStep(sim));
-      for (PetscInt i = 0; i < g->nown; i++) {
-        const PetscInt row = g->in[GI_ID][i] / nx;
-        if (row < 20 || row > ny - 21) continue;
-        dev[0] = PetscMax(dev[0], PetscAbsReal(g->re[GR_VY][i] - expect));
-      }
-      PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, dev, 1, MPIU_REAL, MPIU_MAX, PETSC_COMM_WORLD));
-      worst = PetscMax(worst, dev[0] / PetscAbsReal(U));
-      if (n <= 3 || n == nsteps) PetscCall(PetscPrintf(PETSC_COMM_WORLD, "   tau = %g dt, step %" PetscInt_FMT ": expected v = %.6e m/s (%.4f U), largest deviation of an interior grain %.2e |U|\n", (double)ratio, n, (double)expect, (double)(expect / U), (double)(dev[0] / PetscAbsReal(U))));
+      PetscCall(BandInteriorDeviation(sim, &b, expect, &dev));
+      worst = PetscMax(worst, dev / PetscAbsReal(U));
+      if (n <= 3 || n == nsteps) PetscCall(PetscPrintf(PETSC_COMM_WORLD, "   tau = %g dt, step %" PetscInt_FMT ": expected v = %.6e m/s (%.4f U), largest deviation of an interior grain %.2e |U|\n", (double)ratio, n, (double)expect, (double)(expect / U), (double)(dev / PetscAbsReal(U))));
       vh = vh1;
     }
   }
@@ -173,43 +211,23 @@ static PetscErrorCode PlugLaw(PetscReal ratio, PetscReal mu_given, PetscInt nste
 static PetscErrorCode AutoSwitch(PetscInt *fails)
 {
   GritSim         sim;
-  PetscReal       hx, hy, d = 1.4e-4, a, rs, kappa, dt, mu0;
-  PetscInt        nx = 32, ny = 48;
+  Band            b;
+  PetscReal       mu0;
   const PetscReal ratios[3] = {0.1, 3, 0.1};
   const PetscInt  steps[3]  = {3, 60, 3};
-  char            opts[1024];
   PetscFunctionBeginUser;
-  PetscCall(PetscSNPrintf(opts, sizeof(opts), "-cell_width %.17g -cell_height %.17g -grain_diameter %.17g -grain_spread 0 -grain_density 2500 -fluid_density 1065 -fluid_model darcy -grain_stiffness 50 -init_type none -da_grid_x 17 -da_grid_y 97 -pressure_ksp_rtol 1e-12 -dem_steps_per_contact 20 -grain_count %d",
-                          16 * 2.5 * d, 96 * 2.5 * d, d, 32 * ny));
-  PetscCall(MakeSim(opts, &sim));
-  hx    = sim->dem.dom.hx;
-  hy    = sim->dem.dom.hy;
-  a     = 0.5 * d;
-  dt    = sim->dem.dt;
-  rs    = sim->fl->f3d * 4 * PETSC_PI * a * a / (hx * hy);
-  kappa = sim->fl->a_perm * sim->fl->a_perm * PetscPowRealInt(1 - rs, 3) / (9 * sim->fl->K_cc * rs * rs);
-  mu0   = sim->dem.par.rho_m * kappa * rs / dt; /* tau = dt */
+  PetscCall(BandSim("auto", 0, &sim, &b));
+  mu0 = sim->dem.par.rho_m * b.kappa * b.rs / b.dt; /* tau = dt */
   sim->fl->mu = mu0 / ratios[0];
-  {
-    PetscInt id = 0;
-    for (PetscInt j = 0; j < ny; j++)
-      for (PetscInt i = 0; i < nx; i++) PetscCall(GritDemAddGrain(&sim->dem, id++, (i + 0.5) * 0.5 * hx, 40 * hy + (j + 0.5) * 0.5 * hy, 0, 0, a));
-  }
   PetscCall(GritSimPrime(sim));
   for (PetscInt ph = 0; ph < 3; ph++) {
-    const PetscInt    imp0 = sim->fl->nimplicit, n0 = sim->fl->nsolves;
-    const GritGrains *g    = &sim->dem.gr;
-    PetscReal         U, dev = 0;
-    PetscBool         ok;
+    const PetscInt imp0 = sim->fl->nimplicit, n0 = sim->fl->nsolves;
+    PetscReal      U, dev;
+    PetscBool      ok;
     sim->fl->mu = mu0 / ratios[ph];
-    U           = -kappa * (sim->dem.par.rho_m - sim->dem.par.rho_f) * sim->dem.par.g * rs / sim->fl->mu;
+    U           = -b.kappa * (sim->dem.par.rho_m - sim->dem.par.rho_f) * sim->dem.par.g * b.rs / sim->fl->mu;
     for (PetscInt n = 0; n < steps[ph]; n++) PetscCall(GritSimStep(sim));
-    for (PetscInt i = 0; i < g->nown; i++) {
-      const PetscInt row = g->in[GI_ID][i] / nx;
-      if (row < 20 || row > ny - 21) continue;
-      dev = PetscMax(dev, PetscAbsReal(g->re[GR_VY][i] - U));
-    }
-    PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &dev, 1, MPIU_REAL, MPIU_MAX, PETSC_COMM_WORLD));
+    PetscCall(BandInteriorDeviation(sim, &b, U, &dev));
     /* implicit phases: every solve implicit; the explicit phase: all but the first one or two (the switch waits for the fields) */
     ok = (PetscBool)(dev <= 1e-4 * PetscAbsReal(U) && (ratios[ph] < 1 ? sim->fl->implicit && sim->fl->nimplicit - imp0 == sim->fl->nsolves - n0 : !sim->fl->implicit && sim->fl->nimplicit - imp0 <= 2));
     PetscCall(PetscPrintf(PETSC_COMM_WORLD, "auto coupling, tau = %g dt, %" PetscInt_FMT " steps: %" PetscInt_FMT " of %" PetscInt_FMT " solves implicit, last %s; interior grains at U within %.2e |U| (bound 1e-4): %s\n", (double)ratios[ph], steps[ph], sim->fl->nimplicit - imp0, sim->fl->nsolves - n0, sim->fl->implicit ? "implicit" : "explicit", (double)(dev / PetscAbsReal(U)), ok ? "ok" : "FAILED"));
