@@ -20,10 +20,10 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 
 # the layers, bottom up: util <- dem <- fluid <- io <- run <- main (docs/design.md)
 add_library(gritcore STATIC
-  src/util/options.c src/util/error.c src/util/fs.c src/util/hash.c src/util/state.c
+  src/util/options.c src/util/error.c src/util/fs.c src/util/mem.c src/util/hash.c src/util/state.c
   src/dem/params.c src/dem/grains.c src/dem/domain.c src/dem/contact.c src/dem/events.c src/dem/engine.c
-  src/fluid/events.c src/fluid/deposit.c src/fluid/schedule.c src/fluid/forces.c src/fluid/pressure.c src/fluid/compress.c src/fluid/fluid.c
-  src/io/snapshot.c src/io/checkpoint.c
+  src/fluid/events.c src/fluid/deposit.c src/fluid/schedule.c src/fluid/forces.c src/fluid/pressure.c src/fluid/bdf2.c src/fluid/compress.c src/fluid/fluid.c
+  src/io/snapshot.c src/io/checkpoint.c src/io/seal.c src/io/owner.c
   src/run/options.c src/run/guard.c src/run/inject.c src/run/init.c src/run/monitor.c src/run/sim.c)
 target_include_directories(gritcore PUBLIC src)
 target_link_libraries(gritcore PUBLIC PkgConfig::PETSC PkgConfig::HDF5 MPI::MPI_C m)

@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh
 scripts/build.sh
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-mpiexec --oversubscribe -n 2 build/grit -options_file runs/small.opts "$@"
+mpiexec --oversubscribe -n 2 build/grit -options_file runs/small.opts -out_overwrite "$@"
 last=$(ls out/small/snap_*.h5 | tail -1)
 first=$(ls out/small/snap_*.h5 | head -1)
 PYTHONPATH=python /usr/bin/python3 -m gritpy render "$last" -o out/small/grains.png --mode grey

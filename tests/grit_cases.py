@@ -30,9 +30,9 @@ ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIR
            OMPI_MCA_rmaps_base_oversubscribe="1")
 
 
-def run(args, n, opts, expect_ok=True):
+def run(args, n, opts, expect_ok=True, timeout=600):
     cmd = ([args.mpiexec, "--oversubscribe", "-n", str(n)] if n > 1 else []) + [args.grit] + opts
-    p = subprocess.run(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=600)
+    p = subprocess.run(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=timeout)
     if expect_ok and p.returncode != 0:
         print(p.stdout)
         raise SystemExit(f"FAILED: {' '.join(cmd)} exited with {p.returncode}")
@@ -146,7 +146,7 @@ def case_compressible(args):
     the same bounds), and the fluid mass conserved over the run: each fluid step may change
     it by at most the Newton stopping bound -compress_mass_rtol (1e-14) plus the round-off
     of the mass sum (~N eps = 3e-13 on 31 x 47 nodes); 40 fluid steps: 2e-11."""
-    log = fluid_parallel(args, "compressible", ["-fluid_bulk_modulus", "101325", "-compress_ts_type", "bdf",
+    log = fluid_parallel(args, "compressible", ["-fluid_bulk_modulus", "101325", "-compress_ts_type", "bdf2",
                                                 "-compress_mass_rtol", "1e-14", "-compress_snes_rtol", "1e-12",
                                                 "-compress_ksp_rtol", "1e-12"],
                          {"position/d": 1e-9, "pressure/range": 1e-8, "solid_fraction": 1e-12})
@@ -154,7 +154,7 @@ def case_compressible(args):
     assert len(drifts) >= 4, log
     print(f"compressible: fluid mass drift over the run (monitor, every 100 steps): {', '.join(f'{d:.1e}' for d in drifts)}")
     assert max(abs(d) for d in drifts) < 2e-11, drifts
-    assert "compressible Darcy" in log and "TS bdf" in log, log
+    assert "compressible Darcy" in log and "TS bdf2" in log, log
 
 
 def case_scenes(args):
@@ -308,6 +308,50 @@ def snap_diff(fa, fb):
         return out
 
 
+def checksum_record(f):
+    """the checksum record of a checkpoint as src/io/seal.c makes it: "name crc32 bytes" per root
+    attribute, then per dataset and group in HDF5's name order (a dataset's bytes, then its
+    attributes), each in the type it is stored in"""
+    import zlib
+    lines = []
+
+    def attrs(obj, path):
+        for name in sorted(obj.attrs.keys(), key=lambda n: n.encode()):
+            if path == "/" and name in ("checksums", "checkpoint_complete"):
+                continue
+            aid = obj.attrs.get_id(name)
+            t = aid.get_type()
+            dt = np.dtype(f"S{t.get_size()}") if t.get_class() == h5py.h5t.STRING else aid.dtype
+            buf = np.zeros(aid.shape, dtype=dt)
+            aid.read(buf)
+            b = buf.tobytes()
+            lines.append(f"{path}@{name} {zlib.crc32(b):08x} {len(b)}")
+
+    def visit(name, obj):
+        path = "/" + name
+        if isinstance(obj, h5py.Dataset):
+            b = np.ascontiguousarray(obj[()]).tobytes()
+            lines.append(f"{path} {zlib.crc32(b):08x} {len(b)}")
+        attrs(obj, path)
+
+    attrs(f, "/")
+    names = []
+    f.visit(names.append)
+    for n in sorted(names, key=lambda n: n.encode()):
+        visit(n, f[n])
+    return "".join(line + "\n" for line in lines)
+
+
+def reseal(path):
+    """recompute the checksums of an edited checkpoint (a tool that writes checkpoints would)"""
+    with h5py.File(path, "r+") as f:
+        rec = checksum_record(f)
+        old = f.attrs["checksums"]
+        assert isinstance(old, (bytes, np.bytes_)), type(old)
+        del f.attrs["checksums"]
+        f.attrs.create("checksums", np.bytes_(rec.encode() + b"\0"), dtype=f"S{len(rec) + 1}")
+
+
 def after(d, step):
     return [s for s in snaps(d) if h5py.File(s, "r").attrs["step"] > step]
 
@@ -380,6 +424,7 @@ def case_restart(args):
     shutil.copy(src, f"{base}/bad-version.h5")
     with h5py.File(f"{base}/bad-version.h5", "r+") as f:
         f.attrs["grit_version"] = np.bytes_("0.0.9")
+    reseal(f"{base}/bad-version.h5")  # as that grit version would have written it
     p = run(args, 1, rel_opts(base) + ["-out_dir", f"{base}/bad", "-grit_restart", f"{base}/bad-version.h5"], expect_ok=False)
     assert p.returncode != 0 and "grit version" in p.stdout, p.stdout[-2000:]
     print("restart: a snapshot and a checkpoint of another grit version are refused")
@@ -397,16 +442,28 @@ def case_restart(args):
 
 
 def case_restart_compressible(args):
-    """Restart with the compressible pressure (K_T = 1 atm, BDF2): on the same rank count
-    bit-identical (the writing run takes a fresh TS after each checkpoint, as the restarted
-    run starts: BDF history, Newton and preconditioner lag counters); a checkpoint of a
-    compressible run is refused by an incompressible scene, naming -fluid_bulk_modulus."""
+    """Restart with the compressible pressure (K_T = 1 atm, grit's BDF2): a checkpoint saves the
+    time stepper's history, the preconditioner lag count and the Jacobian rows the preconditioner
+    in use was built from, so a run with checkpoints (every 250 steps, or by the wall clock)
+    equals one without, and a restart on the same rank count the uninterrupted run, bit for bit.
+    PETSc's own BDF (history private) is refused for checkpoints, naming -compress_ts_type; a
+    compressible checkpoint is refused by an incompressible scene, naming -fluid_bulk_modulus."""
     base = os.path.join(args.workdir, "restart_compressible")
     shutil.rmtree(base, ignore_errors=True)
     ck = ["-checkpoint_every", "250", "-checkpoint_keep", "3"]
     comp = ["-fluid_bulk_modulus", "101325"]
+    run(args, 2, rel_opts(base) + comp + ["-out_dir", f"{base}/nockpt2"])
+    run(args, 1, rel_opts(base) + comp + ck + ["-out_dir", f"{base}/full1"])
+    # on 2 ranks both kinds of checkpoint: every 250 steps and by the wall clock (checked every 50 steps)
+    p = run(args, 2, rel_opts(base) + comp + ["-checkpoint_every", "250", "-checkpoint_keep", "20", "-checkpoint_minutes", "1e-4", "-checkpoint_check_every", "50",
+                                              "-out_dir", f"{base}/full2"])
+    nwall = p.stdout.count("(wall clock)")
+    assert nwall >= 5 and p.stdout.count("(every)") == 2, p.stdout[-2000:]
+    for fa, fb in zip(snaps(f"{base}/nockpt2"), snaps(f"{base}/full2")):
+        d = snap_diff(fa, fb)
+        assert all(v == 0 for v in d.values()), f"checkpoints changed the compressible run: {fb} {d}"
+    print(f"restart (compressible): a run with -checkpoint_every 250 and -checkpoint_minutes ({nwall} wall-clock checkpoints) equals one without, bit for bit ({len(snaps(f'{base}/full2'))} snapshots)")
     for n in (1, 2):
-        run(args, n, rel_opts(base) + comp + ck + ["-out_dir", f"{base}/full{n}"])
         d = f"{base}/from{n}"
         run(args, n, rel_opts(base) + comp + ck + ["-out_dir", d, "-grit_restart", f"{base}/full{n}/checkpoints/ckpt_000000250.h5"])
         worst = restart_diff(f"{base}/full{n}", d, 250)
@@ -415,7 +472,12 @@ def case_restart_compressible(args):
         with h5py.File(f"{base}/full{n}/checkpoints/ckpt_000000500.h5") as A, h5py.File(f"{d}/checkpoints/ckpt_000000500.h5") as B:
             for k in A["fluid"]:
                 assert np.array_equal(A["fluid"][k][()], B["fluid"][k][()]), f"checkpoint 500: fluid/{k} differs"
-            assert "compress_state" in A["fluid"], list(A["fluid"])
+            for k in ("compress_state", "compress_history_0", "compress_history_1", "compress_pc_rows_first", "compress_pc_rows_last"):
+                assert k in A["fluid"], (k, list(A["fluid"]))
+    p = run(args, 1, rel_opts(base) + comp + ck + ["-compress_ts_type", "bdf", "-out_dir", f"{base}/petscbdf"], expect_ok=False)
+    assert p.returncode != 0 and "-compress_ts_type bdf" in p.stdout and "-checkpoint_every" in p.stdout, p.stdout[-3000:]
+    assert not os.path.exists(f"{base}/petscbdf/snap_00000.h5"), "refused before compute"
+    print("restart (compressible): PETSc's bdf with checkpoints refused, naming -compress_ts_type")
     p = run(args, 1, rel_opts(base) + ["-out_dir", f"{base}/bad", "-grit_restart", f"{base}/full1/checkpoints/ckpt_000000500.h5"], expect_ok=False)
     assert p.returncode != 0 and "-fluid_bulk_modulus" in p.stdout, p.stdout[-3000:]
     print("restart (compressible): refused by the incompressible scene, naming -fluid_bulk_modulus")
@@ -472,7 +534,8 @@ def case_crash(args):
     cdir = f"{base}/killed/checkpoints"
     names = sorted(os.listdir(cdir))
     print(f"crash: after SIGKILL of both ranks: {names}")
-    assert names == ["ckpt_000000200.h5", "ckpt_000000400.h5.tmp"], names
+    # the lock file stays (unlocked: the kernel released the lock with the process)
+    assert names == [".grit-lock", "ckpt_000000200.h5", "ckpt_000000400.h5.tmp"], names
     with h5py.File(f"{cdir}/ckpt_000000200.h5", "r") as f:
         assert f.attrs["checkpoint_complete"] == 1 and f["grains/x"].shape == (1500,)
     q = run(args, 2, rel_opts(base) + ck + ["-out_dir", f"{base}/killed", "-grit_restart", cdir])
@@ -599,7 +662,7 @@ def case_diskfull(args):
             extra, how = ["-out_test_fail_at", "2"], "injected failure"
         p = run(args, 2, opts + ["-out_dir", small] + extra, expect_ok=False)
         assert p.returncode != 0 and "Could not write snapshot" in p.stdout and "snap_00002.h5" in p.stdout, p.stdout[-3000:]
-        left = sorted(os.listdir(small))
+        left = sorted(n for n in os.listdir(small) if not n.startswith("."))  # and the owner record, the lock file
         assert left == ["snap_00000.h5", "snap_00001.h5", "snapshots.xmf"], left
         for k in (0, 1):
             a, _ = load(f"{base}/ref/snap_{k:05d}.h5")
@@ -614,10 +677,300 @@ def case_diskfull(args):
             subprocess.run(["umount", d])
 
 
+# ---------------------------------------------------------------- issue 14: owned output, verified checkpoints, validation
+# the scene of the issue's reproductions: 500 grains on a hex lattice, no settling
+T = ["-cell_width", "0.005", "-cell_height", "0.008", "-grain_count", "500", "-grain_impact_velocity", "0.3", "-init_type", "hex",
+     "-init_hex_spacing", "1.05", "-init_cache", "0", "-fluid_model", "darcy", "-options_left", "-out_every", "100"]
+
+
+def digest(d):
+    """every file under d (but the lock file, which a live run holds) and its content hash"""
+    out = {}
+    for root, _, files in os.walk(d):
+        for n in files:
+            if n != ".grit-lock":
+                q = os.path.join(root, n)
+                with open(q, "rb") as f:
+                    out[os.path.relpath(q, d)] = hashlib.sha256(f.read()).hexdigest()
+    return out
+
+
+def refused(p, *texts):
+    """exit != 0, grit's message contains each text, and no list of unused options follows"""
+    assert p.returncode != 0, p.stdout[-3000:]
+    for t in texts:
+        assert t in p.stdout, (t, p.stdout[-3000:])
+    assert "Option left" not in p.stdout, p.stdout[-3000:]
+    return next((l.split("ERROR: ", 1)[1] for l in p.stdout.splitlines() if "ERROR: " in l and any(t in l for t in texts)), "")
+
+
+def record_of(d):
+    with open(os.path.join(d, ".grit-run")) as f:
+        return dict(l.split(" ", 1) for l in f.read().splitlines())
+
+
+def case_ownership(args):
+    """An output directory belongs to one run (the issue's reproductions 1 and 2): a second run
+    into it is refused, naming the owner (run id, seed, start), and changes nothing; a restart
+    continues only the run the checkpoint belongs to (the seed is in the fingerprint, the run id
+    in every checkpoint, snapshot and the owner record); -out_overwrite replaces the old run's
+    output and checkpoints entirely; a lock refuses a second live run naming pid, host and start
+    time, and a SIGKILL of the holder releases it."""
+    import signal
+    import time
+    base = os.path.join(args.workdir, "ownership")
+    shutil.rmtree(base, ignore_errors=True)
+    X, Y, L = f"{base}/X", f"{base}/Y", f"{base}/L"
+    run(args, 1, T + ["-init_seed", "1", "-out_dir", X, "-dem_max_steps", "400", "-checkpoint_every", "200"])
+    owner = record_of(X)
+    assert owner["seed"] == "1" and len(owner["run_id"]) == 32, owner
+    for sn in snaps(X) + glob.glob(f"{X}/checkpoints/ckpt_*.h5"):
+        with h5py.File(sn) as f:
+            assert f.attrs["run_id"].decode() == owner["run_id"] and f.attrs["init_seed"] == 1, sn
+    before = digest(X)
+    p = run(args, 1, T + ["-init_seed", "2", "-out_dir", X, "-dem_max_steps", "300", "-checkpoint_every", "100"], expect_ok=False)
+    msg = refused(p, "holds the output of another run", owner["run_id"], "-out_overwrite")
+    assert digest(X) == before, "a refused run changed the directory"
+    print(f"ownership: a second run into the directory: exit {p.returncode}: {msg[:200]}")
+    p = run(args, 1, T + ["-init_seed", "2", "-out_dir", X, "-dem_max_steps", "600", "-checkpoint_every", "200", "-grit_restart", f"{X}/checkpoints"], expect_ok=False)
+    refused(p, "does not belong to this scene", "-init_seed")
+    assert digest(X) == before
+    print("ownership: a restart with another -init_seed is refused, naming -init_seed")
+    run(args, 1, T + ["-init_seed", "2", "-out_dir", Y, "-dem_max_steps", "200", "-checkpoint_every", "100"])
+    p = run(args, 1, T + ["-init_seed", "1", "-out_dir", Y, "-dem_max_steps", "600", "-checkpoint_every", "200", "-grit_restart", f"{X}/checkpoints"], expect_ok=False)
+    refused(p, "not of run " + owner["run_id"])
+    p = run(args, 1, T + ["-init_seed", "1", "-out_dir", f"{base}/Z", "-checkpoint_dir", f"{Y}/checkpoints", "-dem_max_steps", "200", "-checkpoint_every", "100"], expect_ok=False)
+    refused(p, "-checkpoint_dir", "of another run")
+    assert digest(X) == before and not os.path.exists(f"{base}/Z/snap_00000.h5")
+    print("ownership: a restart into another run's output, and a checkpoint directory of another run, are refused")
+    q = run(args, 1, T + ["-init_seed", "1", "-out_dir", X, "-dem_max_steps", "600", "-checkpoint_every", "200", "-grit_restart", f"{X}/checkpoints"])
+    assert "run " + owner["run_id"] in q.stdout and "grit: done: 600 steps" in q.stdout, q.stdout[-2000:]
+    assert record_of(X)["run_id"] == owner["run_id"] and len(snaps(X)) == 7
+    print("ownership: the restart of the same run continues it in its directory")
+    q = run(args, 1, T + ["-init_seed", "2", "-out_dir", X, "-dem_max_steps", "300", "-checkpoint_every", "100", "-out_overwrite"])
+    new = record_of(X)
+    assert new["run_id"] != owner["run_id"] and new["seed"] == "2", new
+    assert len(snaps(X)) == 4 and sorted(os.listdir(f"{X}/checkpoints")) == ["ckpt_000000200.h5", "ckpt_000000300.h5"], (snaps(X), os.listdir(f"{X}/checkpoints"))
+    for sn in snaps(X) + glob.glob(f"{X}/checkpoints/ckpt_*.h5"):
+        with h5py.File(sn) as f:
+            assert f.attrs["run_id"].decode() == new["run_id"], sn
+    print("ownership: -out_overwrite: the old run's snapshots and checkpoints removed, none left beside the new ones")
+    # two live runs in one directory
+    holder = start(args, 1, T + ["-out_dir", L, "-dem_max_steps", "1000000", "-dem_t_final", "10", "-out_every", "100000", "-grit_monitor", "-grit_monitor_every", "100000"])
+    try:
+        wait_for(holder, "grit: step")  # the run has started: its first snapshot and index are written
+        t0 = time.time()
+        while not (os.path.exists(f"{L}/.grit-lock") and os.path.exists(f"{L}/snapshots.xmf")) and time.time() - t0 < 60:
+            time.sleep(0.1)
+        before = digest(L)
+        for extra in ([], ["-out_overwrite"], ["-grit_check"]):
+            p = run(args, 1, T + ["-out_dir", L, "-dem_max_steps", "100"] + extra, expect_ok=False)
+            msg = refused(p, "is in use by another grit run", f"pid {holder.pid} on host", "started")
+            assert digest(L) == before
+        print(f"ownership: a second live run refused (also with -out_overwrite, and by -grit_check): {msg[:220]}")
+    finally:
+        os.kill(holder.pid, signal.SIGKILL)  # a crash of the holder
+        holder.wait(timeout=60)
+    assert os.path.exists(f"{L}/.grit-lock")
+    q = run(args, 1, T + ["-out_dir", L, "-dem_max_steps", "100", "-out_overwrite"])
+    assert "grit: done: 100 steps" in q.stdout and not os.path.exists(f"{L}/.grit-lock"), q.stdout[-2000:]
+    print("ownership: after SIGKILL of the holder the lock is free; a clean exit removes the lock file")
+
+
+def flip_byte(path, ds, entry):
+    with h5py.File(path, "r+") as f:
+        a = f[ds][()]
+        b = a.view(np.uint8).copy()
+        b[8 * entry + 3] ^= 0x10
+        f[ds][...] = b.view(a.dtype)
+
+
+def case_damage(args):
+    """A damaged checkpoint is never used (reproduction 4): flipped bytes in /grains/x and
+    /grains/vy, an edited attribute (checksums of every dataset and attribute); a duplicated id
+    and a NaN time written with valid checksums (by an editor that reseals, and planted by the
+    hidden -checkpoint_test_corrupt) are refused by the checks of the content; each names what
+    is wrong, exits != 0 and changes no file. A truncated newest checkpoint in a directory is
+    reported by name and the newest intact one is used, reproducing the uninterrupted run."""
+    base = os.path.join(args.workdir, "damage")
+    shutil.rmtree(base, ignore_errors=True)
+    D, ck = f"{base}/D", ["-checkpoint_every", "200", "-checkpoint_keep", "3"]
+    run(args, 1, T + ["-out_dir", f"{base}/full", "-dem_max_steps", "800"])
+    run(args, 1, T + ck + ["-out_dir", D, "-dem_max_steps", "600"])
+    src = f"{D}/checkpoints/ckpt_000000600.h5"
+    bad = {}
+    for name, how in (("x", "flip"), ("vy", "flip"), ("time", "attr"), ("dup", "reseal"), ("nan", "reseal")):
+        q = f"{base}/bad_{name}.h5"
+        shutil.copy(src, q)
+        if how == "flip":
+            flip_byte(q, f"grains/{name}", 17)
+        elif how == "attr":
+            with h5py.File(q, "r+") as f:
+                f.attrs["time"] = 1.0
+        else:
+            with h5py.File(q, "r+") as f:
+                if name == "dup":
+                    d = f["grains/id"][()]
+                    d[5] = 4
+                    f["grains/id"][...] = d
+                else:
+                    f.attrs["time"] = np.nan
+            reseal(q)
+        bad[name] = q
+    expect = {"x": "/grains/x: its checksum does not match", "vy": "/grains/vy: its checksum does not match", "time": "/@time: its checksum does not match",
+              "dup": "the grain ids are not 0 .. 499, each once: row 5 holds id 4", "nan": "its time nan is not a finite number"}
+    before = digest(base)
+    for name, q in bad.items():
+        p = run(args, 1, T + ck + ["-out_dir", f"{base}/r_{name}", "-dem_max_steps", "800", "-grit_restart", q], expect_ok=False)
+        msg = refused(p, "is damaged or not usable", expect[name])
+        assert not os.path.exists(f"{base}/r_{name}/snap_00006.h5")
+        print(f"damage: {name}: exit {p.returncode}: {msg[:180]}")
+    for fault, text in (("dup_id", "row 1 holds id 0"), ("nan_time", "its time nan")):
+        d = f"{base}/planted_{fault}"
+        run(args, 1, T + ["-out_dir", d, "-dem_max_steps", "200", "-checkpoint_every", "200", "-checkpoint_test_corrupt", fault, "-checkpoint_test_sleep_at", "1"])
+        p = run(args, 1, T + ["-out_dir", d, "-dem_max_steps", "400", "-grit_restart", f"{d}/checkpoints"], expect_ok=False)
+        refused(p, "none of its 1 checkpoints is intact", text)
+        print(f"damage: planted {fault} (checksums valid): refused: {text}")
+    now = digest(base)
+    assert all(now.get(k) == v for k, v in before.items()), "a refused restart changed a file"
+    with open(src, "rb") as f:
+        data = f.read()
+    with open(src, "wb") as f:
+        f.write(data[: len(data) // 2])
+    q = run(args, 1, T + ck + ["-out_dir", D, "-dem_max_steps", "800", "-grit_restart", f"{D}/checkpoints"])
+    assert f"checkpoint {src} is damaged" in q.stdout and "the newest intact checkpoint" in q.stdout and "ckpt_000000400.h5 at step 400" in q.stdout, q.stdout[-3000:]
+    for fa in snaps(f"{base}/full"):
+        assert all(v == 0 for v in snap_diff(fa, os.path.join(D, os.path.basename(fa))).values()), fa
+    print("damage: a truncated newest checkpoint is named and passed over; the newest intact one reproduces the uninterrupted run")
+    for k in (200, 400, 600, 800):
+        q = f"{D}/checkpoints/ckpt_{k:09d}.h5"
+        if os.path.exists(q):
+            flip_byte(q, "grains/x", 3)
+    p = run(args, 1, T + ck + ["-out_dir", D, "-dem_max_steps", "1000", "-grit_restart", f"{D}/checkpoints"], expect_ok=False)
+    refused(p, "is intact")
+
+
+def case_largegrains(args):
+    """Grains read from a file are checked against the radii the neighbour search and the time
+    step are built for (reproduction 8): a head-on collision of two grains of the largest radius
+    a_max = d (1 + spread) / 2 rebounds with the restitution coefficient (bound: the O(dt) error
+    of the discrete dashpot, (1 + e) 2 zeta omega0 dt, as in test_collision); grains 7 % above
+    a_max are refused, naming the grain and its radius."""
+    import math
+    base = os.path.join(args.workdir, "largegrains")
+    shutil.rmtree(base, ignore_errors=True)
+    sc = ["-cell_width", "0.005", "-cell_height", "0.005", "-grain_count", "2", "-grain_gravity", "0", "-grain_impact_velocity", "0.3", "-init_cache", "0"]
+    run(args, 1, sc + ["-init_type", "hex", "-out_dir", f"{base}/tpl", "-dem_max_steps", "0", "-out_every", "1"])
+    tpl = snaps(f"{base}/tpl")[0]
+    d, spread, e, rho, skin = 140e-6, 0.1, 0.55, 2500.0, 0.25 * 140e-6
+    amax = 0.5 * d * (1 + spread)
+    v = 0.2
+    # the worst case of the search: the cells are rc = 2 a_max + skin wide (at least); centres in
+    # cells i and i + 2, 1.015 cell widths apart - not searched at the first list build, yet
+    # within r_i + r_j + skin of each other when r = 1.07 a_max, so that such grains would meet
+    # before the lists are rebuilt (the old behaviour: they overlapped deeply at once)
+    rc = 2 * amax + skin
+    cw = 0.005 / math.floor(0.005 / rc)
+    x1 = 12.99 * cw
+    for tag, r in (("amax", amax), ("over", 1.07 * amax)):
+        q = f"{base}/two_{tag}.h5"
+        shutil.copy(tpl, q)
+        with h5py.File(q, "r+") as f:
+            f["grains/position"][...] = np.array([[x1, 0.0025], [x1 + 1.015 * cw, 0.0025]])
+            f["grains/velocity"][...] = np.array([[v, 0.0], [-v, 0.0]])
+            f["grains/radius"][...] = np.array([r, r]).reshape(f["grains/radius"].shape)
+        p = run(args, 1, sc + ["-init_type", "file", "-init_file", q, "-out_dir", f"{base}/run_{tag}", "-dem_max_steps", "600", "-out_every", "600"], expect_ok=(tag == "amax"))
+        if tag == "over":
+            msg = refused(p, "Grain 0 of", f"has radius {r:.6g} m", "-grain_diameter")
+            print(f"largegrains: 1.07 a_max refused: {msg[:230]}")
+            continue
+        with h5py.File(snaps(f"{base}/run_{tag}")[-1]) as f:
+            vel, k, dt, h = f["grains/velocity"][()], f.attrs["stiffness"], f.attrs["time_step"], f.attrs["plate_gap"]
+        ratio = (vel[1, 0] - vel[0, 0]) / (2 * v)
+        m = rho * math.pi * r * r * h
+        zeta = -math.log(e) / math.sqrt(math.pi ** 2 + math.log(e) ** 2)
+        bound = (1 + e) * 2 * zeta * math.sqrt(k / (0.5 * m)) * dt
+        print(f"largegrains: head-on at a_max = {r:.4g} m: rebound ratio {ratio:.5f}, e = {e} (|difference| {abs(ratio - e):.2e}, bound {bound:.2e})")
+        assert abs(ratio - e) <= bound, (ratio, e, bound)
+
+
+def case_validation(args):
+    """Bad values and typos stop before any compute with a message naming the option, exit != 0,
+    no "Option left" list and nothing written (reproductions 5, 6, 7, 9); the strictness of the
+    unused-option check follows -options_left; a signal during settling stops at once."""
+    import signal
+    import time
+    base = os.path.join(args.workdir, "validation")
+    shutil.rmtree(base, ignore_errors=True)
+    os.makedirs(base)
+    out = f"{base}/out"
+    top = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    small = os.path.join(top, "runs", "small.opts")
+    with open(f"{base}/a_file", "w") as f:
+        f.write("not a directory\n")
+    run(args, 1, T + ["-out_dir", f"{base}/ck", "-dem_max_steps", "10", "-checkpoint_at_end"])
+    ckpt = glob.glob(f"{base}/ck/checkpoints/ckpt_*.h5")[0]
+    settle = ["-cell_width", "0.005", "-cell_height", "0.008", "-grain_count", "500", "-grain_impact_velocity", "0.3", "-init_cache", "0", "-out_every", "100"]
+    cases = [
+        (T + ["-out_interval", "1e-30"], ["-out_interval = 1e-30", "at least the time step"]),
+        (T + ["-dem_steps_per_contact", "inf"], ["-dem_steps_per_contact = inf", "a finite number"]),
+        (T + ["-grain_stiffness", "inf"], ["-grain_stiffness = inf", "a finite number"]),
+        (T + ["-grain_density", "inf"], ["-grain_density = inf", "a finite number"]),
+        (T + ["-grain_count", "3e9"], ["-grain_count = 3e9", "largest PetscInt"]),
+        (T + ["-grain_count", "1200000000"], ["-grain_count = 1200000000", "snapshot"]),
+        (T + ["-dem_t_final", "1e5"], ["-dem_t_final = 100000", "largest step count"]),
+        (T + ["-grain_count", "5000"], ["-grain_count 5000 does not fit in the cell", "holds 2046 grains"]),
+        (settle + ["-init_cache", "1", "-init_cache_dir", f"{base}/a_file"], ["-init_cache_dir", "is not a directory"]),
+        (["-grain_count", "100000000", "-cell_width", "2", "-cell_height", "2"], ["needs about", "GB of memory", "100000000 grains"]),
+        (["-grain_count", "100000000", "-cell_width", "2", "-cell_height", "2", "-grit_check"], ["needs about", "GB of memory"]),
+        (settle + ["-grain_gravity", "0"], ["-grain_gravity = 0", "-init_type settle"]),
+        (["-grain_diamter", "1e-4", "-grain_count", "10", "-grit_check"], ["-grain_diamter", "did you mean -grain_diameter"]),
+        (settle + ["-grain_diamter", "1e-4"], ["-grain_diamter", "did you mean -grain_diameter"]),
+        (settle + ["-fluid_model", "darcy", "-pressure_ksp_rtoll", "1e-3"], ["-pressure_ksp_rtoll"]),
+        (settle + ["-fluid_model", "darcy", "-fluid_bulk_modulus", "1e5", "-compress_snes_rtoll", "1e-3"], ["-compress_snes_rtoll"]),
+        (T + ["-fluid_bulk_modulus", "1e5", "-compress_ts_type", "arkimex", "-compress_ts_arkimex_type", "3"], ["-compress_ts_arkimex_type 3", "explicit first stage"]),
+        (T + ["-init_type", "file", "-init_file", ckpt], ["is a grit checkpoint, not a snapshot", "-grit_restart"]),
+        (T + ["-grit_restart", f"{base}/nothing.h5"], ["Cannot read checkpoint", "-grit_restart"]),
+    ]
+    os.makedirs(out)
+    with open(f"{out}/keep.txt", "w") as f:
+        f.write("earlier output\n")
+    before = digest(out)
+    for extra, texts in cases:
+        t0 = time.time()
+        p = run(args, 1, ["-out_dir", out] + extra, expect_ok=False, timeout=120)
+        msg = refused(p, *texts)
+        assert "settled" not in p.stdout and digest(out) == before, (extra, p.stdout[-2000:])
+        print(f"validation: {' '.join(extra[-2:])}: exit {p.returncode} in {time.time() - t0:.1f} s: {msg[:150]}")
+    # strictness: -options_left no turns the unused-option check off (grit's own names stay checked)
+    p = run(args, 1, T + ["-out_dir", f"{base}/s1", "-dem_max_steps", "10", "-pressure_ksp_rtoll", "1e-3", "-options_left", "no"])
+    assert "grit: done" in p.stdout and "Option left" not in p.stdout
+    p = run(args, 1, T + ["-out_dir", f"{base}/s2", "-dem_max_steps", "10", "-grain_diamter", "1", "-options_left", "no"], expect_ok=False)
+    refused(p, "-grain_diamter")
+    p = run(args, 1, ["-options_file", small, "-fluid_model", "none", "-grit_check"])
+    assert "the scene is valid" in p.stdout and "note: options for a solver this run does not use" in p.stdout and "Option left" not in p.stdout, p.stdout[-2000:]
+    p = run(args, 1, ["-options_file", small, "-grit_check", "-out_dir", f"{base}/chk"])
+    assert "grit: memory: about" in p.stdout and "Option left" not in p.stdout and not os.path.exists(f"{base}/chk"), p.stdout[-2000:]
+    print("validation: -options_left no honoured; a switched-off solver's options are a note; -grit_check estimates the memory and creates nothing")
+    # a signal during settling stops at once
+    g = start(args, 1, settle + ["-grain_count", "1500", "-out_dir", f"{base}/sig", "-grit_monitor", "-grit_monitor_every", "200"])
+    try:
+        wait_for(g, "grit: settling:")
+        t0 = time.time()
+        os.kill(g.pid, signal.SIGINT)
+        rest = g.communicate(timeout=60)[0]
+    finally:
+        if g.poll() is None:
+            g.kill()
+    assert g.returncode == 130 and "stopping at once" in rest and time.time() - t0 < 5, (g.returncode, rest[-2000:])
+    print(f"validation: SIGINT while settling: exit {g.returncode} after {time.time() - t0:.2f} s")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions", "fluid_parallel", "compressible", "scenes", "cache",
-                                     "restart", "restart_compressible", "crash", "signals", "guards", "diskfull"])
+                                     "restart", "restart_compressible", "crash", "signals", "guards", "diskfull",
+                                     "ownership", "damage", "largegrains", "validation"])
     ap.add_argument("--grit", required=True)
     ap.add_argument("--mpiexec", default="mpiexec")
     ap.add_argument("--workdir", default="test-work")

@@ -6,7 +6,8 @@ static const char help[] = "Verification of the compressible Darcy pressure Grit
                            "  4. fluid mass conserved to the solver tolerance while the fields change (BDF2, CN)\n"
                            "  5. the same solution on the world communicator (1 or 2 ranks) and on one rank\n"
                            "  6. a failing Newton solve stops with an error naming the step\n"
-                           "  7. restart: a fresh solver restored from the state equals the running one after its history reset, bit for bit\n";
+                           "  7. restart: a fresh solver loaded from a checkpoint continues the running one bit for bit (bdf2, cn, theta, beuler,\n"
+                           "     arkimex l2/1bee); the time steppers whose state PETSc keeps private are refused for checkpoints\n";
 
 /* Tolerances (derivations here and in docs/compressible.md):
  *  - Jacobian: FD colouring perturbs s by h = sqrt(eps) max(|s|, 0.1) ~ 1.5e-8; the entries
@@ -30,6 +31,7 @@ static const char help[] = "Verification of the compressible Darcy pressure Grit
 #include "fluid/compress.h"
 #include "fluid/pressure.h"
 #include "check.h"
+#include <petscviewerhdf5.h>
 
 
 typedef struct {
@@ -295,11 +297,11 @@ static PetscErrorCode DiffusionError(MPI_Comm comm, const char *tstype, PetscInt
 
 static PetscErrorCode TestDiffusion(void)
 {
-  const char *types[] = {"cn", "bdf", "beuler"};
-  const PetscReal order[] = {2, 2, 1};
+  const char *types[] = {"cn", "bdf2", "bdf", "beuler"}; /* bdf: PETSc's BDF2, for comparison with grit's */
+  const PetscReal order[] = {2, 2, 2, 1};
   PetscFunctionBeginUser;
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "2. linear pressure diffusion, uniform static packing, Fourier series (D = K c / phi)\n"));
-  for (int k = 0; k < 3; k++) {
+  for (int k = 0; k < 4; k++) {
     PetscReal e[4], q[3];
     const PetscInt ns[4] = {4, 8, 16, 32};
     for (int m = 0; m < 4; m++) PetscCall(DiffusionError(PETSC_COMM_WORLD, types[k], 33, 49, ns[m], PETSC_TRUE, &e[m], NULL));
@@ -381,7 +383,7 @@ static PetscErrorCode TestIncompressibleLimit(void)
     PetscCall(GritPressureDestroy(&P));
     PetscCall(VecNorm(pinf, NORM_INFINITY, &nrm));
   }
-  PetscCall(SetOpt("-compress_ts_type", "bdf"));
+  PetscCall(SetOpt("-compress_ts_type", "bdf2"));
   for (int k = 0; k < 3; k++) {
     GritCompress C;
     PetscScalar  mean;
@@ -474,8 +476,8 @@ static PetscErrorCode TestRanks(void)
   PetscCallMPI(MPI_Comm_size(PETSC_COMM_WORLD, &size));
   PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "5. %d rank(s) vs 1 rank (BDF2, 33 x 49 nodes, 8 steps)\n", (int)size));
-  PetscCall(DiffusionError(PETSC_COMM_WORLD, "bdf", 33, 49, 8, PETSC_TRUE, &ew, &pw));
-  if (rank == 0) PetscCall(DiffusionError(PETSC_COMM_SELF, "bdf", 33, 49, 8, PETSC_TRUE, &es, &ps));
+  PetscCall(DiffusionError(PETSC_COMM_WORLD, "bdf2", 33, 49, 8, PETSC_TRUE, &ew, &pw));
+  if (rank == 0) PetscCall(DiffusionError(PETSC_COMM_SELF, "bdf2", 33, 49, 8, PETSC_TRUE, &es, &ps));
   { /* gather the world solution to rank 0 in natural order and compare */
     Vec        nat, seq;
     VecScatter sc;
@@ -526,7 +528,7 @@ static PetscErrorCode TestFailure(void)
   PetscErrorCode ierr;
   PetscFunctionBeginUser;
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "6. a Newton solve that cannot converge (-compress_snes_max_it 1, rtol 1e-14) is an error\n"));
-  PetscCall(SetOpt("-compress_ts_type", "bdf"));
+  PetscCall(SetOpt("-compress_ts_type", "bdf2"));
   PetscCall(SetOpt("-compress_snes_max_it", "1"));
   PetscCall(SetOpt("-compress_snes_rtol", "1e-14"));
   PetscCall(GridCreate(PETSC_COMM_WORLD, 17, 25, 0.01, 0.016, &g));
@@ -549,47 +551,108 @@ static PetscErrorCode TestFailure(void)
 }
 
 /* ---------------------------------------------------------------- 7. restart */
+/* the solver's checkpoint state as the fluid module writes it: the state Vecs, the time and the
+   reference mass, then GritCompressSave */
+static PetscErrorCode SaveState(GritCompress C, const char *path)
+{
+  PetscViewer v;
+  Vec         w, ref;
+  PetscReal  *t, *m;
+  PetscFunctionBeginUser;
+  PetscCall(GritCompressGetState(C, &w, &ref, &t, &m));
+  PetscCall(PetscViewerHDF5Open(PETSC_COMM_WORLD, path, FILE_MODE_WRITE, &v));
+  PetscCall(PetscViewerHDF5PushGroup(v, "/fluid"));
+  PetscCall(VecView(w, v));
+  PetscCall(VecView(ref, v));
+  PetscCall(PetscViewerHDF5PopGroup(v));
+  PetscCall(PetscViewerHDF5WriteAttribute(v, "/fluid", "compress_time", PETSC_REAL, t));
+  PetscCall(PetscViewerHDF5WriteAttribute(v, "/fluid", "compress_mass_reference", PETSC_REAL, m));
+  PetscCall(GritCompressSave(C, v));
+  PetscCall(PetscViewerDestroy(&v));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode LoadState(GritCompress C, const char *path, Vec F)
+{
+  PetscViewer v;
+  Vec         w, ref;
+  PetscReal  *t, *m;
+  PetscFunctionBeginUser;
+  PetscCall(GritCompressGetState(C, &w, &ref, &t, &m));
+  PetscCall(PetscViewerHDF5Open(PETSC_COMM_WORLD, path, FILE_MODE_READ, &v));
+  PetscCall(PetscViewerHDF5PushGroup(v, "/fluid"));
+  PetscCall(VecLoad(w, v));
+  PetscCall(VecLoad(ref, v));
+  PetscCall(PetscViewerHDF5PopGroup(v));
+  PetscCall(PetscViewerHDF5ReadAttribute(v, "/fluid", "compress_time", PETSC_REAL, NULL, t));
+  PetscCall(PetscViewerHDF5ReadAttribute(v, "/fluid", "compress_mass_reference", PETSC_REAL, NULL, m));
+  PetscCall(GritCompressLoad(C, v, F));
+  PetscCall(PetscViewerDestroy(&v));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A checkpoint after 6 steps of unequal length (moving fields; the preconditioner lagged 5
+ * Newton iterations, so mid-way between two builds), a fresh solver loaded from it, 7 more
+ * steps of both: the states must agree bit for bit, for every time stepper a checkpoint
+ * restores; the others are refused. */
 static PetscErrorCode TestRestart(void)
 {
-  Grid         g;
-  GritCompress A, B;
-  Vec          F, pa, pb, wa, wb, ra, rb;
-  PetscReal    K = 1e5, dt = 2e-4, *ta, *tb, *ma, *mb, diff;
+  static const char *const types[][3] = {{"bdf2", NULL, NULL}, {"cn", NULL, NULL}, {"theta", "-compress_ts_theta_theta", "0.6"}, {"beuler", NULL, NULL}, {"arkimex", "-compress_ts_arkimex_type", "l2"}, {"arkimex", "-compress_ts_arkimex_type", "1bee"}};
+  static const char *const refused[][3] = {{"bdf", NULL, NULL}, {"bdf2", "-compress_snes_ksp_ew", "1"}, {"cn", "-compress_ts_theta_initial_guess_extrapolate", "1"}};
+  const char              *path         = "test_compress_restart.h5";
+  Grid                     g;
+  Vec                      F, pa, pb;
+  PetscReal                K = 1e5;
   PetscFunctionBeginUser;
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "7. restart from the state (BDF2, moving fields, 5 + 5 steps)\n"));
-  PetscCall(SetOpt("-compress_ts_type", "bdf"));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "7. restart from a checkpoint after 12 steps, 7 more steps (moving fields, unequal steps, PC lag 5)\n"));
   PetscCall(GridCreate(PETSC_COMM_WORLD, 17, 25, 0.01, 0.016, &g));
   PetscCall(DMCreateLocalVector(g.daf, &F));
   PetscCall(DMCreateGlobalVector(g.da, &pa));
   PetscCall(VecDuplicate(pa, &pb));
-  PetscCall(FillFields(&g, FieldsMoving, 0, F));
-  PetscCall(FillScalar(&g, PBump, 0, &K, pa));
-  PetscCall(GritCompressCreate(g.daf, g.hx, g.hy, K, 0.9, &A));
-  PetscCall(GritCompressInitialize(A, F, 0, pa));
-  for (PetscInt n = 1; n <= 5; n++) {
-    PetscCall(FillFields(&g, FieldsMoving, n * dt, F));
-    PetscCall(GritCompressStep(A, F, n * dt, pa));
+  for (size_t k = 0; k < sizeof types / sizeof types[0]; k++) {
+    GritCompress A, B;
+    PetscReal    t = 0, diff;
+    PetscBool    exact;
+    char         what[160];
+    PetscCall(SetOpt("-compress_ts_type", types[k][0]));
+    if (types[k][1]) PetscCall(SetOpt(types[k][1], types[k][2]));
+    PetscCall(FillFields(&g, FieldsMoving, 0, F));
+    PetscCall(FillScalar(&g, PBump, 0, &K, pa));
+    PetscCall(GritCompressCreate(g.daf, g.hx, g.hy, K, 0.9, &A));
+    PetscCall(GritCompressCheckpointable(A, &exact, NULL, 0));
+    PetscCall(GritCompressInitialize(A, F, 0, pa));
+    for (PetscInt n = 1; n <= 19; n++) {
+      t += 2e-4 * (1 + 0.1 * (n % 3));
+      if (n == 13) { /* the checkpoint is of the state after step 12 (three or more builds); B starts from it */
+        PetscCall(SaveState(A, path));
+        PetscCall(GritCompressCreate(g.daf, g.hx, g.hy, K, 0.9, &B));
+        PetscCall(LoadState(B, path, F));
+      }
+      PetscCall(FillFields(&g, FieldsMoving, t, F));
+      PetscCall(GritCompressStep(A, F, t, pa));
+      if (n >= 13) PetscCall(GritCompressStep(B, F, t, pb));
+    }
+    PetscCall(VecAXPY(pb, -1, pa));
+    PetscCall(VecNorm(pb, NORM_INFINITY, &diff));
+    PetscCall(PetscSNPrintf(what, sizeof what, "%s%s%s: checkpointable, max |p_restarted - p_running| (Pa), must be 0", types[k][0], types[k][1] ? " " : "", types[k][2] ? types[k][2] : ""));
+    PetscCall(Check((PetscBool)(exact && diff == 0), what, diff, 0));
+    PetscCall(GritCompressDestroy(&A));
+    PetscCall(GritCompressDestroy(&B));
+    if (types[k][1]) PetscCall(PetscOptionsClearValue(NULL, types[k][1]));
   }
-  /* "checkpoint": the running solver drops its history; a new one takes the state */
-  PetscCall(GritCompressResetHistory(A, F));
-  PetscCall(GritCompressCreate(g.daf, g.hx, g.hy, K, 0.9, &B));
-  PetscCall(GritCompressGetState(A, &wa, &ra, &ta, &ma));
-  PetscCall(GritCompressGetState(B, &wb, &rb, &tb, &mb));
-  PetscCall(VecCopy(wa, wb));
-  PetscCall(VecCopy(ra, rb));
-  *tb = *ta;
-  *mb = *ma;
-  PetscCall(GritCompressResetHistory(B, F));
-  for (PetscInt n = 6; n <= 10; n++) {
-    PetscCall(FillFields(&g, FieldsMoving, n * dt, F));
-    PetscCall(GritCompressStep(A, F, n * dt, pa));
-    PetscCall(GritCompressStep(B, F, n * dt, pb));
+  for (size_t k = 0; k < sizeof refused / sizeof refused[0]; k++) {
+    GritCompress A;
+    PetscBool    exact;
+    char         why[256], what[400];
+    PetscCall(SetOpt("-compress_ts_type", refused[k][0]));
+    if (refused[k][1]) PetscCall(SetOpt(refused[k][1], refused[k][2]));
+    PetscCall(GritCompressCreate(g.daf, g.hx, g.hy, K, 0.9, &A));
+    PetscCall(GritCompressCheckpointable(A, &exact, why, sizeof why));
+    PetscCall(PetscSNPrintf(what, sizeof what, "%s %s %s refused for checkpoints (%s)", refused[k][0], refused[k][1] ? refused[k][1] : "", refused[k][2] ? refused[k][2] : "", why));
+    PetscCall(Check((PetscBool)!exact, what, (PetscReal)exact, 0));
+    PetscCall(GritCompressDestroy(&A));
+    if (refused[k][1]) PetscCall(PetscOptionsClearValue(NULL, refused[k][1]));
   }
-  PetscCall(VecAXPY(pb, -1, pa));
-  PetscCall(VecNorm(pb, NORM_INFINITY, &diff));
-  PetscCall(Check((PetscBool)(diff == 0), "max |p_restarted - p_running| (Pa), must be 0", diff, 0));
-  PetscCall(GritCompressDestroy(&A));
-  PetscCall(GritCompressDestroy(&B));
   PetscCall(VecDestroy(&pa));
   PetscCall(VecDestroy(&pb));
   PetscCall(VecDestroy(&F));
@@ -606,7 +669,7 @@ int main(int argc, char **argv)
   PetscCall(TestDiffusion());
   PetscCall(TestIncompressibleLimit());
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "4. fluid mass conservation while the fields change (K_T = 1e5 Pa, p ~ 0.1 K_T, 40 steps)\n"));
-  PetscCall(TestMass("bdf", 1.0));
+  PetscCall(TestMass("bdf2", 1.0));
   PetscCall(TestMass("cn", 0.5));
   PetscCall(TestRanks());
   PetscCall(TestRestart());

@@ -246,7 +246,7 @@ static PetscErrorCode Invalid(PetscInt *fails)
   PetscCall(GritDemAddGrain(&sim->dem, 0, 0.001, 0.001, 0, 0, 7e-5));
   PetscCall(GritDemAddGrain(&sim->dem, 1, 0.002, 0.001, (PetscReal)NAN, 0, 7e-5));
   PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
-  ierr = GritDemCheckGrains(&sim->dem);
+  ierr = GritDemCheckGrains(&sim->dem, "the test state");
   PetscCall(PetscPopErrorHandler());
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "invalid grain (NaN velocity): %s\n", ierr ? "refused" : "NOT refused"));
   if (!ierr) (*fails)++;

@@ -166,7 +166,8 @@ def test_wheel_builds_offline_with_the_package_and_the_script(tmp_path):
     assert metadata["Name"] == "gritpy" and metadata["Version"] == gritpy.__version__
     assert metadata["Requires-Python"] == ">=3.9"
     requires = metadata.get_all("Requires-Dist")  # 'numpy>=1.24' or 'numpy (>=1.24)' (older setuptools)
-    assert sorted(_req_name(r) for r in requires if "extra ==" not in r) == ["h5py", "matplotlib", "numpy", "pillow", "scipy"], requires
+    assert sorted(_req_name(r) for r in requires if "extra ==" not in r) == ["h5py", "matplotlib", "numpy",
+                                                                             "pillow", "scipy"], requires
     assert metadata.get_all("Provides-Extra") == ["test"]
     assert "[console_scripts]\ngritpy = gritpy.cli:main" in entry_points
 

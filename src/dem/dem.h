@@ -83,6 +83,7 @@ typedef struct {
   PetscInt    sbufcap[4], rbufcap[4];
 } GritDomain;
 
+PetscErrorCode GritDomainGridSize(const GritDomain *, MPI_Comm, const GritParams *, PetscInt *Mx, PetscInt *My); /* before the DMDA (and -da_grid_x/y) */
 PetscErrorCode GritDomainSetUp(GritDomain *, MPI_Comm, const GritParams *, PetscReal rc);
 PetscErrorCode GritDomainOwnerOf(const GritDomain *, PetscReal x, PetscReal y, PetscMPIInt *rank);
 PetscErrorCode GritDomainMigrate(GritDomain *, GritGrains *, PetscInt Nglobal);
@@ -139,8 +140,13 @@ typedef struct {
 
 PetscErrorCode GritDemSetFromOptions(GritDem *, MPI_Comm, PetscReal rho_f);
 PetscErrorCode GritDemSetUp(GritDem *);              /* domain, cell lists: everything but the grains */
+/* before GritDemSetUp: the memory one rank needs for the engine (grains, lists, cells), the grid
+   size the fluid will have (with -da_grid_x/y); text: what it is made of */
+PetscErrorCode GritDemMemoryEstimate(GritDem *, PetscMPIInt size, PetscLogDouble *bytes, PetscInt *Mx, PetscInt *My, char *text, size_t len);
 PetscErrorCode GritDemAddGrain(GritDem *, PetscInt id, PetscReal x, PetscReal y, PetscReal vx, PetscReal vy, PetscReal r); /* kept by the rank whose region holds it */
-PetscErrorCode GritDemCheckGrains(GritDem *);        /* every grain finite, its centre in the cell, the count right */
+/* every grain finite, its centre in the cell, its radius in the range the neighbour search and
+   the time step are built for, the count right; source names where the grains came from */
+PetscErrorCode GritDemCheckGrains(GritDem *, const char *source);
 PetscErrorCode GritDemRebuild(GritDem *);            /* migrate, sort, ghosts, list */
 PetscErrorCode GritDemPrime(GritDem *);              /* before forces at t0: predicted velocities, lists */
 PetscErrorCode GritDemDrift(GritDem *, GritStatus *); /* first half kick, drift, predictor; rebuild or ghost refresh */

@@ -75,16 +75,27 @@ static PetscInt MGFriendly(PetscReal x, PetscBool mgf)
   return best;
 }
 
+/* nodes of the grid before PETSc's -da_grid_x/y; the count refused (naming the options) when the
+   grid fields (GF_NF values per node, in PetscInt indices) could not be addressed */
+PetscErrorCode GritDomainGridSize(const GritDomain *dom, MPI_Comm comm, const GritParams *par, PetscInt *Mx, PetscInt *My)
+{
+  const PetscReal nx = par->W / (dom->lfac * par->d) + 1, ny = par->H / (dom->lfac * par->d) + 1;
+  PetscFunctionBeginUser;
+  PetscCheck(nx * ny * 8 < (PetscReal)PETSC_MAX_INT, comm, PETSC_ERR_ARG_OUTOFRANGE,
+             "The fluid grid of the cell (-cell_width %g m x -cell_height %g m at -grid_spacing %g x -grain_diameter %g m) has %.3g nodes: with 8 values per node more than the largest PetscInt (%lld); enlarge -grid_spacing or shrink the cell", (double)par->W, (double)par->H, (double)dom->lfac, (double)par->d, (double)(nx * ny), (long long)PETSC_MAX_INT);
+  *Mx = MGFriendly(par->W / (dom->lfac * par->d), dom->mgf) + 1;
+  *My = MGFriendly(par->H / (dom->lfac * par->d), dom->mgf) + 1;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritDomainSetUp(GritDomain *dom, MPI_Comm comm, const GritParams *par, PetscReal rc)
 {
-  PetscInt  Mx, My;
-  PetscBool mgf = dom->mgf;
+  PetscInt Mx, My;
   PetscFunctionBeginUser;
   dom->comm = comm;
   PetscCallMPI(MPI_Comm_rank(comm, &dom->rank));
   PetscCallMPI(MPI_Comm_size(comm, &dom->size));
-  Mx = MGFriendly(par->W / (dom->lfac * par->d), mgf) + 1;
-  My = MGFriendly(par->H / (dom->lfac * par->d), mgf) + 1;
+  PetscCall(GritDomainGridSize(dom, comm, par, &Mx, &My));
   {
     /* Grains fall, so they are stratified in y: by default split the ranks along x
      * (as many columns as fit subdomains at least 4 r_c wide), the rest along y.

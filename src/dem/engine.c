@@ -45,8 +45,36 @@ PetscErrorCode GritDemSetFromOptions(GritDem *dem, MPI_Comm comm, PetscReal rho_
   dem->skin = dem->skin_d * par->d;
   dem->rc   = 2 * par->a_max + dem->skin;
   PetscCheck(dem->dt > 0 && !PetscIsInfOrNanReal(dem->dt), comm, PETSC_ERR_ARG_OUTOFRANGE, "The time step dt = %g s (t_c = %g s, -dem_steps_per_contact %g, -dem_dt %g) is not a positive finite number", (double)dem->dt, (double)par->tc, (double)dem->steps_per_tc, (double)dem->dt_user);
+  { /* counts that must fit a PetscInt: steps, per-grain values of a snapshot, cells */
+    const PetscReal steps = dem->max_steps >= 0 ? PetscMin((PetscReal)dem->max_steps, dem->t_final / dem->dt) : dem->t_final / dem->dt;
+    const PetscReal cells = PetscFloorReal(par->W / dem->rc) * PetscFloorReal(par->H / dem->rc);
+    PetscCheck(steps < (PetscReal)PETSC_MAX_INT - 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -dem_t_final = %g s is %.3g time steps of dt = %g s: more than the largest step count %lld (PetscInt); shorten -dem_t_final or set -dem_max_steps", (double)dem->t_final, (double)(dem->t_final / dem->dt), (double)dem->dt, (long long)PETSC_MAX_INT);
+    PetscCheck(2 * (PetscReal)par->N < (PetscReal)PETSC_MAX_INT, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -grain_count = %" PetscInt_FMT ": the 2 values per grain of a snapshot's positions would exceed the largest PetscInt (%lld); at most %lld grains", par->N, (long long)PETSC_MAX_INT, (long long)(PETSC_MAX_INT / 2));
+    PetscCheck(cells < (PetscReal)PETSC_MAX_INT, comm, PETSC_ERR_ARG_OUTOFRANGE, "The cell (-cell_width %g m x -cell_height %g m) holds %.3g neighbour-search cells of the contact range %g m (-grain_diameter, -grain_spread, -dem_skin): more than the largest PetscInt (%lld)", (double)par->W, (double)par->H, (double)cells, (double)dem->rc, (long long)PETSC_MAX_INT);
+  }
   dem->mode    = GRIT_DEM_RUN;
   dem->floor_y = 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Bytes per owned grain (storage with its growth margin and ghosts, neighbour list and sort
+ * keys, the id-order scatter of an output) and per neighbour-search cell: the peak resident size
+ * of a 200 000-grain hex packing was 265 B per grain, 345 B with snapshots (docs/reliability.md);
+ * rounded up. */
+#define GRIT_BYTES_PER_GRAIN 400.0
+#define GRIT_BYTES_PER_CELL  8.0
+
+PetscErrorCode GritDemMemoryEstimate(GritDem *dem, PetscMPIInt size, PetscLogDouble *bytes, PetscInt *Mx, PetscInt *My, char *text, size_t len)
+{
+  const GritParams *p     = &dem->par;
+  const PetscReal   cells = PetscFloorReal(p->W / dem->rc) * PetscFloorReal(p->H / dem->rc);
+  PetscBool         set;
+  PetscFunctionBeginUser;
+  PetscCall(GritDomainGridSize(&dem->dom, dem->comm, p, Mx, My));
+  PetscCall(PetscOptionsGetInt(NULL, NULL, "-da_grid_x", Mx, &set));
+  PetscCall(PetscOptionsGetInt(NULL, NULL, "-da_grid_y", My, &set));
+  *bytes = (GRIT_BYTES_PER_GRAIN * p->N + GRIT_BYTES_PER_CELL * cells) / size;
+  PetscCall(PetscSNPrintf(text, len, "%" PetscInt_FMT " grains: %.3g GB, %.3g neighbour-search cells: %.3g GB", p->N, GRIT_BYTES_PER_GRAIN * p->N / 1e9, cells, GRIT_BYTES_PER_CELL * cells / 1e9));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -86,27 +114,42 @@ PetscErrorCode GritDemAddGrain(GritDem *dem, PetscInt id, PetscReal x, PetscReal
 
 /* Every grain finite, its centre inside the cell and of positive size, and the count right;
  * collective: the first bad grain (by id) is named on every rank. */
-PetscErrorCode GritDemCheckGrains(GritDem *dem)
+/* the radii the cells, the Verlet skin, the ghost width (from a_max) and the time step (from
+   a_min) are built for, with a margin for the round-off of a stored radius */
+static inline PetscBool RadiusFits(const GritParams *p, PetscReal r) { return (PetscBool)(r >= p->a_min * (1 - 1e-12) && r <= p->a_max * (1 + 1e-12)); }
+
+PetscErrorCode GritDemCheckGrains(GritDem *dem, const char *source)
 {
   const GritGrains *g = &dem->gr;
-  PetscInt          bad = PETSC_MAX_INT, n = g->nown;
-  PetscReal         info[5] = {0, 0, 0, 0, 0};
+  const GritParams *p = &dem->par;
+  PetscInt          bad = PETSC_MAX_INT, bad_r = PETSC_MAX_INT, n = g->nown;
+  PetscReal         info[5] = {0, 0, 0, 0, 0}, rr[2] = {PETSC_MAX_REAL, PETSC_MAX_REAL}; /* smallest, -largest radius */
   PetscFunctionBeginUser;
   for (PetscInt i = 0; i < g->nown; i++) {
     const PetscReal x = g->re[GR_X][i], y = g->re[GR_Y][i], vx = g->re[GR_VX][i], vy = g->re[GR_VY][i], r = g->re[GR_R][i];
     if (PetscIsInfOrNanReal(x + y + vx + vy + r) || !GritDemInside(dem, x, y, 0) || !(r > 0)) bad = PetscMin(bad, g->in[GI_ID][i]);
+    else if (!RadiusFits(p, r)) bad_r = PetscMin(bad_r, g->in[GI_ID][i]);
+    rr[0] = PetscMin(rr[0], r);
+    rr[1] = PetscMin(rr[1], -r);
   }
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &bad, 1, MPIU_INT, MPI_MIN, dem->comm));
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &bad_r, 1, MPIU_INT, MPI_MIN, dem->comm));
+  if (bad == PETSC_MAX_INT && bad_r < PETSC_MAX_INT) bad = bad_r;
   if (bad < PETSC_MAX_INT) {
     for (PetscInt i = 0; i < g->nown; i++)
       if (g->in[GI_ID][i] == bad) {
         info[0] = g->re[GR_X][i]; info[1] = g->re[GR_Y][i]; info[2] = g->re[GR_VX][i]; info[3] = g->re[GR_VY][i]; info[4] = g->re[GR_R][i];
       }
     PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, info, 5, MPIU_REAL, MPIU_SUM, dem->comm));
-    SETERRQ(dem->comm, PETSC_ERR_ARG_OUTOFRANGE, "Grain %" PetscInt_FMT " is invalid: position (%g, %g) m (cell [0, %g] x [0, %g]), velocity (%g, %g) m/s, radius %g m", bad, (double)info[0], (double)info[1], (double)dem->par.W, (double)dem->par.H, (double)info[2], (double)info[3], (double)info[4]);
+    PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, rr, 2, MPIU_REAL, MPIU_MIN, dem->comm));
+    if (bad == bad_r)
+      SETERRQ(dem->comm, PETSC_ERR_ARG_OUTOFRANGE,
+              "Grain %" PetscInt_FMT " of %s has radius %.6g m, outside [%.6g, %.6g] m, the radii of -grain_diameter %g m and -grain_spread %g that the neighbour search (cells, Verlet skin, ghosts) and the time step are built for (the grains' radii span [%.6g, %.6g] m): set -grain_diameter and -grain_spread to cover them",
+              bad, source, (double)info[4], (double)p->a_min, (double)p->a_max, (double)p->d, (double)p->spread, (double)rr[0], (double)-rr[1]);
+    SETERRQ(dem->comm, PETSC_ERR_ARG_OUTOFRANGE, "Grain %" PetscInt_FMT " of %s is invalid: position (%g, %g) m (cell [0, %g] x [0, %g]), velocity (%g, %g) m/s, radius %g m", bad, source, (double)info[0], (double)info[1], (double)p->W, (double)p->H, (double)info[2], (double)info[3], (double)info[4]);
   }
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &n, 1, MPIU_INT, MPI_SUM, dem->comm));
-  PetscCheck(n == dem->par.N, dem->comm, PETSC_ERR_ARG_INCOMP, "The initial state holds %" PetscInt_FMT " grains, -grain_count is %" PetscInt_FMT, n, dem->par.N);
+  PetscCheck(n == p->N, dem->comm, PETSC_ERR_ARG_INCOMP, "%s holds %" PetscInt_FMT " grains, -grain_count is %" PetscInt_FMT, source, n, p->N);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -577,7 +620,7 @@ static PetscErrorCode DemLoad(void *ctx, PetscViewer v)
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "list_builds", PETSC_INT, NULL, &nbuilds));
   g->nown   = nloc;
   g->nghost = 0;
-  PetscCall(GritDemCheckGrains(dem));
+  PetscCall(GritDemCheckGrains(dem, "the checkpoint"));
   /* the lists as the writing run built them: from the positions at its last rebuild */
   PetscCall(CopyShare(saved[2], nloc, g->re[GR_X]));
   PetscCall(CopyShare(saved[3], nloc, g->re[GR_Y]));

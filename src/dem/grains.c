@@ -5,12 +5,15 @@
 const char *const GritGrainRealNames[GR_NREAL] = {"x", "y", "vx", "vy", "ax", "ay", "vpx", "vpy", "radius", "mass"};
 const char *const GritGrainIntNames[GI_NINT]   = {"id", "layer", "tracer"};
 
+/* the new room zeroed: a transient a run never sets (the friction cap without plate friction) is
+   then 0 in a checkpoint, not whatever the memory held */
 static PetscErrorCode GrowReal(PetscReal **a, PetscInt n, PetscInt cap)
 {
   PetscReal *b;
   PetscFunctionBeginUser;
   PetscCall(PetscMalloc1(cap, &b));
   if (n) PetscCall(PetscArraycpy(b, *a, n));
+  PetscCall(PetscArrayzero(b + n, cap - n));
   PetscCall(PetscFree(*a));
   *a = b;
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -23,7 +23,7 @@
  * GF_RS, GF_UX, GF_UY, GF_KMU) at the ends of each fluid step and interpolated linearly in time
  * in between (so d phi/dt over a fluid step is the secant of the deposited solid fraction).
  *
- * Options (prefix -compress_): every TS/SNES/KSP/PC option (-compress_ts_type bdf|cn|theta|arkimex,
+ * Options (prefix -compress_): every TS/SNES/KSP/PC option (-compress_ts_type bdf2|cn|theta|beuler|arkimex,
  * -compress_ts_theta_theta, -compress_snes_type, -compress_snes_lag_preconditioner, -compress_pc_type ...).
  * Defaults and their measurement: docs/compressible.md.
  */
@@ -50,7 +50,21 @@ PetscErrorCode GritCompressGetStats(GritCompress C, PetscInt *steps, PetscInt *s
 PetscErrorCode GritCompressGetTS(GritCompress C, TS *ts);
 /* the state to checkpoint (borrowed): TS state w, global phi_ref, time of the state, sum A phi_ref */
 PetscErrorCode GritCompressGetState(GritCompress C, Vec *w, Vec *ref, PetscReal **t, PetscReal **mass_ref);
-/* a fresh TS from the (restored) state with the fields Floc of its time: as a run restarted there */
-PetscErrorCode GritCompressResetHistory(GritCompress C, Vec Floc);
+/* the rest of the solver's checkpoint state, in the group /fluid: the time stepper's history and
+   step count, the preconditioner lag count and the rows of the last preconditioner build */
+PetscErrorCode GritCompressSave(GritCompress C, PetscViewer v);
+/* after the GetState Vecs and the time are restored: Floc the fields of that time; the next step
+   is the uninterrupted run's, bit for bit, when GritCompressCheckpointable() says so */
+PetscErrorCode GritCompressLoad(GritCompress C, PetscViewer v, Vec Floc);
+PetscErrorCode GritCompressCheckpointable(GritCompress C, PetscBool *exact, char *why, size_t len);
+/* let PETSc read the solver options it reads only at a preconditioner set-up (throw-away objects) */
+PetscErrorCode GritCompressReadSolverOptions(GritCompress C);
+
+/* grit's BDF2 time stepper (bdf2.c), TS type "bdf2": variable step, L-stable, its history
+   (the solutions before the current one, at most 2) readable and restorable */
+#define GRIT_TSBDF2 "bdf2"
+PetscErrorCode GritTSBDF2Register(void);
+PetscErrorCode GritTSBDF2GetHistory(TS, PetscInt *n, Vec x[], PetscReal t[]);
+PetscErrorCode GritTSBDF2SetHistory(TS, PetscInt n, Vec const x[], const PetscReal t[]);
 PetscErrorCode GritCompressView(GritCompress C, PetscViewer v);
 PetscErrorCode GritCompressDestroy(GritCompress *C);

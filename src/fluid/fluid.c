@@ -393,9 +393,8 @@ PetscErrorCode GritFluidDestroy(GritFluid *fl)
  * interpolated from between solves, the schedule and monitor counters, and each solver's
  * history: Poisson, the coefficient of the last preconditioner build (GritPressureSetHistory
  * rebuilds that preconditioner); compressible, the TS state, its reference porosity and time,
- * and the mass at the first solve. The compressible TS keeps multistep history (BDF) that
- * PETSc does not let us restore, so at a checkpoint it restarts its history, in the writing
- * run and in the restarted run alike. */
+ * the mass at the first solve, and the time stepper's history with the preconditioner in use
+ * (GritCompressSave/Load). Neither the writing run nor the restarted one resets anything. */
 static PetscErrorCode FluidFingerprint(void *ctx, GritFingerprint *fp)
 {
   GritFluid fl = (GritFluid)ctx;
@@ -494,7 +493,7 @@ static PetscErrorCode FluidSave(void *ctx, PetscViewer v)
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/fluid", "pressure_pc_coupled", PETSC_INT, &coupled));
   for (PetscInt k = 0; k < c.nint; k++) PetscCall(PetscViewerHDF5WriteAttribute(v, "/fluid", c.iname[k], PETSC_INT, c.ival[k]));
   for (PetscInt k = 0; k < c.nreal; k++) PetscCall(PetscViewerHDF5WriteAttribute(v, "/fluid", c.rname[k], PETSC_REAL, c.rval[k]));
-  if (fl->compress && fl->nsolves > 0) PetscCall(GritCompressResetHistory(fl->compress, fl->Gloc));
+  if (fl->compress) PetscCall(GritCompressSave(fl->compress, v));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -525,7 +524,18 @@ static PetscErrorCode FluidLoad(void *ctx, PetscViewer v)
   fl->implicit = (PetscBool)imp;
   PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
   if (fl->poisson) PetscCall(GritPressureSetHistory(fl->poisson, cbuild, gbuild, since, (PetscBool)built));
-  if (fl->compress && fl->nsolves > 0) PetscCall(GritCompressResetHistory(fl->compress, fl->Gloc));
+  if (fl->compress && fl->nsolves > 0) PetscCall(GritCompressLoad(fl->compress, v, fl->Gloc));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* can a checkpoint restore the fluid exactly (so that the restarted run equals the uninterrupted
+   one)? The Poisson solver always; the compressible one for the time steppers whose state grit saves */
+PetscErrorCode GritFluidCheckpointable(GritFluid fl, PetscBool *exact, char *why, size_t len)
+{
+  PetscFunctionBeginUser;
+  *exact = PETSC_TRUE;
+  if (why && len) why[0] = 0;
+  if (fl->on && fl->compress) PetscCall(GritCompressCheckpointable(fl->compress, exact, why, len));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -537,6 +547,43 @@ PetscErrorCode GritFluidStateModule(GritFluid fl, GritStateModule *m)
   m->save        = FluidSave;
   m->load        = FluidLoad;
   m->ctx         = fl;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Bytes per grid node of the fluid (fields, solver matrices and multigrid hierarchy, Krylov
+ * vectors, time-stepper history), measured with -memory_view on the test scenes and rounded up
+ * (docs/reliability.md); before the grid is made */
+PetscErrorCode GritFluidMemoryEstimate(GritFluid fl, PetscInt Mx, PetscInt My, PetscMPIInt size, PetscLogDouble *bytes, char *text, size_t len)
+{
+  const PetscReal per = fl->K_T < PETSC_INFINITY ? 1300.0 : 900.0, nodes = (PetscReal)Mx * (PetscReal)My; /* measured: 1110 and 800 */
+  PetscFunctionBeginUser;
+  *bytes = fl->model == 1 ? per * nodes / size : 0;
+  if (text && len) {
+    if (fl->model == 1) PetscCall(PetscSNPrintf(text, len, "fluid grid %" PetscInt_FMT " x %" PetscInt_FMT " nodes: %.3g GB", Mx, My, per * nodes / 1e9));
+    else text[0] = 0;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Before any compute: the solver options PETSc reads only when a preconditioner is set up
+ * (multigrid levels, ...), read on throw-away solvers of this grid, so that the unused-option
+ * check can tell a misspelt one before settling */
+PetscErrorCode GritFluidReadSolverOptions(GritFluid fl)
+{
+  PetscFunctionBeginUser;
+  if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
+  if (fl->compress) PetscCall(GritCompressReadSolverOptions(fl->compress));
+  else {
+    GritPressure P;
+    Vec          c;
+    PetscCall(GritPressureCreate(fl->dom->da, fl->dom->hx, fl->dom->hy, &P));
+    PetscCall(VecDuplicate(fl->kmu, &c));
+    PetscCall(VecSet(c, 1));
+    PetscCall(GritPressureSetCoefficient(P, c));
+    PetscCall(GritPressureSetUp(P));
+    PetscCall(VecDestroy(&c));
+    PetscCall(GritPressureDestroy(&P));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -39,7 +39,10 @@ PetscErrorCode GritFluidWriteFields(GritFluid, PetscViewer);   /* /fields of a s
 PetscErrorCode GritFluidGridSize(GritFluid, PetscInt *Mx, PetscInt *My, PetscReal *hx, PetscReal *hy);
 PetscErrorCode GritFluidTestInjectNaN(GritFluid);               /* the guards' fault injection */
 PetscErrorCode GritFluidStateModule(GritFluid, GritStateModule *);
+PetscErrorCode GritFluidCheckpointable(GritFluid, PetscBool *exact, char *why, size_t len); /* can a checkpoint restore it exactly; why not */
 PetscErrorCode GritFluidSolverPrefixes(GritFluid, const char *const **prefixes, PetscInt *n); /* the PETSc solver prefixes in use */
 PetscErrorCode GritFluidView(GritFluid, PetscViewer);
 PetscErrorCode GritFluidHelpSolvers(MPI_Comm); /* -help: PETSc lists the options of both pressure solvers */
+PetscErrorCode GritFluidMemoryEstimate(GritFluid, PetscInt Mx, PetscInt My, PetscMPIInt size, PetscLogDouble *bytes, char *text, size_t len); /* one rank's bytes, before the grid is made */
+PetscErrorCode GritFluidReadSolverOptions(GritFluid); /* before compute: PETSc reads the solver options it reads at a set-up (throw-away solvers) */
 PetscErrorCode GritFluidDestroy(GritFluid *);

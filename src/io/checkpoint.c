@@ -15,6 +15,7 @@
 #include "io.h"
 #include <petscviewerhdf5.h>
 #include <dirent.h>
+#include <string.h>
 #include <errno.h>
 #include <signal.h>
 #include <stddef.h>
@@ -26,11 +27,21 @@
 static PetscLogEvent         CK_Write, CK_Read;
 static volatile sig_atomic_t GritSignal = 0;
 
+static volatile sig_atomic_t GritSignalArmed = 0; /* the time loop polls the flag; before it, nothing to save */
+
 static void OnSignal(int sig)
 {
+  if (!GritSignalArmed) { /* setting up or settling: no state worth a checkpoint yet, so no reason to wait */
+    static const char msg[] = "grit: caught a signal before the run started (set-up or settling): stopping at once; there is nothing to checkpoint yet\n";
+    if (write(2, msg, sizeof msg - 1) < 0) { /* nothing more to do */
+    }
+    _exit(128 + sig);
+  }
   if (GritSignal) _exit(128 + sig); /* a second signal: stop now */
   GritSignal = sig;
 }
+
+void GritCheckpointArmSignals(void) { GritSignalArmed = 1; }
 
 const char *GritSignalName(int sig) { return sig == SIGTERM ? "SIGTERM" : sig == SIGINT ? "SIGINT" : "a signal"; }
 
@@ -44,7 +55,8 @@ static const GritOption CheckpointOpts[] = {
   {"-on_signal", GRIT_OPT_BOOL, C(on_signal), 0, 1, NULL, 0, 0, 0, "-", "On SIGTERM/SIGINT write a checkpoint and stop (exit status 128 + signal)", NULL, NULL},
   {"-at_end", GRIT_OPT_BOOL, C(at_end), 0, 0, NULL, 0, 0, 0, "-", "Also write a checkpoint when the run ends", NULL, NULL},
   {"-test_sleep", GRIT_OPT_REAL, C(test_sleep), 0, 0, NULL, 0, 600, GRIT_OPT_HIDDEN, "s", "test: sleep inside the write of checkpoint number -checkpoint_test_sleep_at", NULL, NULL},
-  {"-test_sleep_at", GRIT_OPT_INT, C(test_sleep_at), 0, 1, NULL, -INFINITY, INFINITY, GRIT_OPT_HIDDEN, "-", "test: which checkpoint write sleeps", NULL, NULL},
+  {"-test_sleep_at", GRIT_OPT_INT, C(test_sleep_at), 0, 1, NULL, -INFINITY, INFINITY, GRIT_OPT_HIDDEN, "-", "test: which checkpoint write sleeps (or is corrupted)", NULL, NULL},
+  {"-test_corrupt", GRIT_OPT_STRING, C(test_corrupt), 32, 0, "", 0, 0, GRIT_OPT_HIDDEN, "-", "test: plant a fault (dup_id, nan_time) in checkpoint number -checkpoint_test_sleep_at before its checksums are taken", NULL, NULL},
 };
 #undef C
 const GritOptionTable GritCheckpointOptions = {"checkpoint_", "Checkpoints", CheckpointOpts, GRIT_NOPTS(CheckpointOpts), "Restart with -grit_restart FILE|DIR (section Run)."};
@@ -59,8 +71,29 @@ PetscErrorCode GritCheckpointSetFromOptions(GritCheckpoint *ck, MPI_Comm comm, c
   ck->comm = comm;
   PetscCall(GritOptionsRead(comm, &GritCheckpointOptions, ck));
   if (!ck->dir[0]) PetscCall(PetscSNPrintf(ck->dir, sizeof(ck->dir), "%s/checkpoints", out_dir));
-  ck->nwritten = 0;
-  ck->nmod     = 0;
+  ck->nwritten   = 0;
+  ck->nmod       = 0;
+  ck->exact      = PETSC_TRUE;
+  ck->inexact[0] = 0;
+  ck->lock.fd    = -1;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCheckpointDestroy(GritCheckpoint *ck)
+{
+  PetscFunctionBeginUser;
+  PetscCall(GritDirUnlock(&ck->lock));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCheckpointSetInexact(GritCheckpoint *ck, const char *why)
+{
+  PetscFunctionBeginUser;
+  ck->exact = PETSC_FALSE;
+  PetscCall(PetscStrncpy(ck->inexact, why, sizeof ck->inexact));
+  PetscCheck(!(ck->every > 0 || ck->minutes > 0 || ck->at_end), ck->comm, PETSC_ERR_ARG_INCOMP, "Checkpoints (%s) are refused: %s, so a restart could not continue this run exactly; choose a time stepper a checkpoint restores or turn checkpoints off (-checkpoint_every 0, -checkpoint_minutes 0, -checkpoint_at_end 0)",
+             ck->every > 0 ? "-checkpoint_every" : ck->minutes > 0 ? "-checkpoint_minutes" : "-checkpoint_at_end", why);
+  if (ck->on_signal) PetscCall(PetscPrintf(ck->comm, "grit: note: %s: a SIGTERM/SIGINT will stop the run without a checkpoint\n", why));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -72,11 +105,11 @@ PetscErrorCode GritCheckpointRegister(GritCheckpoint *ck, const GritStateModule 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode GritCheckpointPrepare(GritCheckpoint *ck, PetscLogDouble bytes)
+PetscErrorCode GritCheckpointPrepare(GritCheckpoint *ck, PetscLogDouble bytes, PetscBool dry)
 {
   PetscFunctionBeginUser;
   PetscCall(PetscTime(&ck->wall_last));
-  if (ck->on_signal) {
+  if (ck->on_signal && !dry) {
     struct sigaction sa;
     memset(&sa, 0, sizeof(sa));
     sa.sa_handler = OnSignal;
@@ -89,7 +122,8 @@ PetscErrorCode GritCheckpointPrepare(GritCheckpoint *ck, PetscLogDouble bytes)
   {
     char what[128];
     PetscCall(PetscSNPrintf(what, sizeof what, "the %" PetscInt_FMT " + 1 checkpoints of %.3g MB that -checkpoint_keep needs", ck->keep, bytes / 1e6));
-    PetscCall(GritDirPrepare(ck->comm, ck->dir, "-checkpoint_dir", bytes * (ck->keep + 1), what, NULL));
+    if (dry) PetscCall(GritDirCheck(ck->comm, ck->dir, "-checkpoint_dir", bytes * (ck->keep + 1), what, NULL));
+    else PetscCall(GritDirPrepare(ck->comm, ck->dir, "-checkpoint_dir", bytes * (ck->keep + 1), what, NULL));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -121,19 +155,28 @@ static PetscErrorCode WriteFile(GritCheckpoint *ck, PetscReal t, PetscInt step, 
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/", "time", PETSC_REAL, &t));
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/", "step", PETSC_INT, &step));
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/", "nranks", PETSC_INT, &nranks));
+  PetscCall(GritRunStampWrite(&ck->stamp, v));
   for (PetscInt k = 0; k < fp.n; k++) PetscCall(PetscViewerHDF5WriteAttribute(v, "/", fp.it[k].key, PETSC_REAL, &fp.it[k].v));
   PetscCall(PetscOptionsGetAll(NULL, &opts));
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/", "options", PETSC_STRING, opts));
   PetscCall(PetscFree(opts));
   for (PetscInt k = 0; k < ck->nmod; k++) {
-    PetscCall(ck->mod[k].save(ck->mod[k].ctx, v));
+    if (ck->mod[k].save) PetscCall(ck->mod[k].save(ck->mod[k].ctx, v));
     if (k == 0 && ck->test_sleep > 0 && ck->nwritten + 1 == ck->test_sleep_at) {
       PetscCall(PetscPrintf(ck->comm, "grit: test: sleeping %g s inside the write of %s\n", (double)ck->test_sleep, tmp));
       PetscCall(PetscSleep(ck->test_sleep));
     }
   }
-  PetscCall(PetscViewerHDF5WriteAttribute(v, "/", "checkpoint_complete", PETSC_INT, &one));
   PetscCall(PetscViewerDestroy(&v));
+  { /* rank 0: the checksums of every dataset and attribute, then checkpoint_complete (seal.c) */
+    PetscMPIInt rank;
+    char        why[PETSC_MAX_PATH_LEN + 256] = "";
+    PetscCallMPI(MPI_Comm_rank(ck->comm, &rank));
+    if (!rank) GritCheckpointSealFile(tmp, ck->nwritten + 1 == ck->test_sleep_at ? ck->test_corrupt : NULL, why, sizeof why);
+    PetscCallMPI(MPI_Bcast(why, (PetscMPIInt)sizeof why, MPI_CHAR, 0, ck->comm));
+    PetscCheck(!why[0], ck->comm, PETSC_ERR_FILE_WRITE, "%s", why);
+  }
+  (void)one;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -221,6 +264,7 @@ PetscErrorCode GritCheckpointWrite(GritCheckpoint *ck, PetscReal t, PetscInt ste
     PetscInt n;
     long    *steps;
     PetscCall(ListCheckpoints(ck->dir, &n, &steps));
+    while (n > 0 && steps[n - 1] > (long)step) n--; /* later ones: of the run's own future before a restart from an earlier one; this run writes them again */
     for (PetscInt k = 0; k + ck->keep < n; k++) {
       char old[PETSC_MAX_PATH_LEN];
       PetscCall(PetscSNPrintf(old, sizeof(old), "%s/ckpt_%09ld.h5", ck->dir, steps[k]));
@@ -266,30 +310,78 @@ PetscErrorCode GritCheckpointPoll(GritCheckpoint *ck, PetscInt step, GritCheckpo
 
 /* ---- restart ---- */
 
-/* the file to restart from: FILE, or the newest complete checkpoint in DIR */
-static PetscErrorCode ResolveRestart(GritCheckpoint *ck, const char *what, char *path, size_t len)
+/* rank 0: the stamp of the run a checkpoint belongs to */
+static PetscErrorCode ReadStamp(const char *path, GritRunStamp *st)
+{
+  H5E_auto2_t fn;
+  void       *data;
+  hid_t       f;
+  PetscFunctionBeginUser;
+  PetscCall(PetscMemzero(st, sizeof *st));
+  H5Eget_auto2(H5E_DEFAULT, &fn, &data);
+  H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
+  f = H5Fopen(path, H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (f >= 0) {
+    const char *names[2] = {"run_id", "run_started"};
+    char       *dst[2]   = {st->id, st->started};
+    for (int k = 0; k < 2; k++) {
+      hid_t a = H5Aexists(f, names[k]) > 0 ? H5Aopen(f, names[k], H5P_DEFAULT) : -1, t = a >= 0 ? H5Aget_type(a) : -1;
+      if (t >= 0 && H5Tget_class(t) == H5T_STRING && !H5Tis_variable_str(t) && H5Tget_size(t) < sizeof st->id) H5Aread(a, t, dst[k]);
+      if (t >= 0) H5Tclose(t);
+      if (a >= 0) H5Aclose(a);
+    }
+    if (H5Aexists(f, "init_seed") > 0) {
+      hid_t     a = H5Aopen(f, "init_seed", H5P_DEFAULT);
+      long long v = 0;
+      if (a >= 0 && H5Aread(a, H5T_NATIVE_LLONG, &v) >= 0) st->seed = (PetscInt)v;
+      if (a >= 0) H5Aclose(a);
+    }
+    H5Fclose(f);
+  }
+  H5Eset_auto2(H5E_DEFAULT, fn, data);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCheckpointFind(GritCheckpoint *ck, const char *what, char *path, size_t len, GritRunStamp *st)
 {
   PetscBool   isdir;
   PetscMPIInt rank;
-  int         found = 1;
+  char        msg[4 * PETSC_MAX_PATH_LEN] = "";
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Comm_rank(ck->comm, &rank));
   PetscCall(PetscTestDirectory(what, 'r', &isdir));
-  if (!isdir) {
-    PetscCall(PetscStrncpy(path, what, len));
-    PetscFunctionReturn(PETSC_SUCCESS);
-  }
+  path[0] = 0;
   if (!rank) {
-    PetscInt n;
-    long    *steps;
-    PetscCall(ListCheckpoints(what, &n, &steps));
-    if (n) PetscCall(PetscSNPrintf(path, len, "%s/ckpt_%09ld.h5", what, steps[n - 1]));
-    else found = 0;
-    PetscCall(PetscFree(steps));
+    char why[PETSC_MAX_PATH_LEN + 512];
+    if (!isdir) {
+      if (access(what, R_OK)) snprintf(msg, sizeof msg, "Cannot read checkpoint %s (-grit_restart): %s", what, strerror(errno));
+      else if (!GritCheckpointVerifyFile(what, why, sizeof why)) snprintf(msg, sizeof msg, "Checkpoint %s (-grit_restart) is damaged or not usable: %s; it is not used (a directory of checkpoints, -grit_restart DIR, restarts from the newest intact one)", what, why);
+      else PetscCall(PetscStrncpy(path, what, len));
+    } else {
+      PetscInt n, skipped = 0;
+      long    *steps;
+      PetscCall(ListCheckpoints(what, &n, &steps));
+      for (PetscInt k = n - 1; k >= 0 && !path[0]; k--) {
+        char p[PETSC_MAX_PATH_LEN + 32];
+        PetscCall(PetscSNPrintf(p, sizeof p, "%s/ckpt_%09ld.h5", what, steps[k]));
+        if (GritCheckpointVerifyFile(p, why, sizeof why)) PetscCall(PetscStrncpy(path, p, len));
+        else {
+          PetscCall(PetscPrintf(PETSC_COMM_SELF, "grit: checkpoint %s is damaged (%s): not used\n", p, why));
+          skipped++;
+        }
+      }
+      if (!n) snprintf(msg, sizeof msg, "-grit_restart %s: the directory holds no complete checkpoint (ckpt_<step>.h5)", what);
+      else if (!path[0]) snprintf(msg, sizeof msg, "-grit_restart %s: none of its %" PetscInt_FMT " checkpoints is intact (each is named above with what is wrong)", what, n);
+      else if (skipped) PetscCall(PetscPrintf(PETSC_COMM_SELF, "grit: restarting from %s, the newest intact checkpoint in %s (%" PetscInt_FMT " newer one(s) damaged)\n", path, what, skipped));
+      PetscCall(PetscFree(steps));
+    }
+    if (path[0]) PetscCall(ReadStamp(path, st));
   }
-  PetscCallMPI(MPI_Bcast(&found, 1, MPI_INT, 0, ck->comm));
-  PetscCheck(found, ck->comm, PETSC_ERR_FILE_OPEN, "-grit_restart %s: the directory holds no complete checkpoint (ckpt_<step>.h5)", what);
+  PetscCallMPI(MPI_Bcast(msg, (PetscMPIInt)sizeof msg, MPI_CHAR, 0, ck->comm));
+  PetscCheck(!msg[0], ck->comm, PETSC_ERR_FILE_UNEXPECTED, "%s", msg);
   PetscCallMPI(MPI_Bcast(path, (PetscMPIInt)len, MPI_CHAR, 0, ck->comm));
+  PetscCallMPI(MPI_Bcast(st, (PetscMPIInt)sizeof *st, MPI_BYTE, 0, ck->comm));
+  PetscCheck(st->id[0], ck->comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s has no run_id: it was written by an older grit", path);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -331,30 +423,34 @@ static PetscErrorCode CheckCompatible(GritCheckpoint *ck, PetscViewer v, const c
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode GritCheckpointRestart(GritCheckpoint *ck, const char *what)
+PetscErrorCode GritCheckpointCheckCompatible(GritCheckpoint *ck, const char *path)
 {
   PetscViewer v;
-  char        path[PETSC_MAX_PATH_LEN];
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerHDF5Open(ck->comm, path, FILE_MODE_READ, &v));
+  PetscCall(CheckCompatible(ck, v, path));
+  PetscCall(PetscViewerDestroy(&v));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritCheckpointRestart(GritCheckpoint *ck, const char *path)
+{
+  PetscViewer v;
   PetscInt    nranks = 0, step = 0;
   PetscReal   t      = 0;
   PetscMPIInt size;
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(CK_Read, 0, 0, 0, 0));
   PetscCallMPI(MPI_Comm_size(ck->comm, &size));
-  PetscCall(ResolveRestart(ck, what, path, sizeof(path)));
-  {
-    PetscBool ex;
-    PetscCall(PetscTestFile(path, 'r', &ex));
-    PetscCheck(ex, ck->comm, PETSC_ERR_FILE_OPEN, "Cannot read checkpoint %s (-grit_restart)", path);
-  }
   PetscCall(PetscViewerHDF5Open(ck->comm, path, FILE_MODE_READ, &v));
   PetscCall(CheckCompatible(ck, v, path));
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/", "nranks", PETSC_INT, NULL, &nranks));
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/", "time", PETSC_REAL, NULL, &t));
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/", "step", PETSC_INT, NULL, &step));
-  for (PetscInt k = 0; k < ck->nmod; k++) PetscCall(ck->mod[k].load(ck->mod[k].ctx, v));
+  for (PetscInt k = 0; k < ck->nmod; k++)
+    if (ck->mod[k].load) PetscCall(ck->mod[k].load(ck->mod[k].ctx, v));
   PetscCall(PetscViewerDestroy(&v));
   PetscCall(PetscLogEventEnd(CK_Read, 0, 0, 0, 0));
-  PetscCall(PetscPrintf(ck->comm, "grit: restarted from %s at step %" PetscInt_FMT ", t = %.9g s (written on %" PetscInt_FMT " ranks, now %d)\n", path, step, (double)t, nranks, (int)size));
+  PetscCall(PetscPrintf(ck->comm, "grit: restarted from %s at step %" PetscInt_FMT ", t = %.9g s (written on %" PetscInt_FMT " ranks, now %d; run %s)\n", path, step, (double)t, nranks, (int)size, ck->stamp.id));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

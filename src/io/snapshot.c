@@ -7,6 +7,7 @@
 #include <petscviewerhdf5.h>
 #include <stddef.h>
 #include <stdio.h>
+#include <unistd.h>
 
 static PetscLogEvent IO_Write;
 
@@ -14,6 +15,7 @@ static const GritOption OutputOpts[] = {
   {"-dir", GRIT_OPT_STRING, offsetof(GritOutput, dir), PETSC_MAX_PATH_LEN, 0, "out", 0, 0, 0, "-", "Output directory (snapshots snap_NNNNN.h5 and snapshots.xmf)", NULL, "a writable directory with room for a snapshot (checked before compute)"},
   {"-interval", GRIT_OPT_REAL, offsetof(GritOutput, interval), 0, 0, NULL, 0, INFINITY, 0, "s", "Snapshot interval in simulated time; 0: off", NULL, NULL},
   {"-every", GRIT_OPT_INT, offsetof(GritOutput, every), 0, 0, NULL, 0, INFINITY, 0, "steps", "Snapshot interval in steps; 0: off", NULL, NULL},
+  {"-overwrite", GRIT_OPT_BOOL, offsetof(GritOutput, overwrite), 0, 0, NULL, 0, 0, 0, "-", "Replace the output of another run in -out_dir (its snapshots, index, diagnostic snapshots) and its checkpoints in -checkpoint_dir", NULL, NULL},
   {"-test_fail_at", GRIT_OPT_INT, offsetof(GritOutput, test_fail_at), 0, -1, NULL, -INFINITY, INFINITY, GRIT_OPT_HIDDEN, "-", "test: the write of snapshot number K fails", NULL, NULL},
 };
 const GritOptionTable GritOutputOptions = {"out_", "Output", OutputOpts, GRIT_NOPTS(OutputOpts), NULL};
@@ -24,6 +26,7 @@ PetscErrorCode GritOutputSetFromOptions(GritOutput *out, MPI_Comm comm)
   if (!IO_Write) PetscCall(PetscLogEventRegister("GritWrite", DM_CLASSID, &IO_Write));
   PetscCall(GritOptionsRead(comm, &GritOutputOptions, out));
   out->enabled = (PetscBool)(out->interval > 0 || out->every > 0);
+  out->lock.fd = -1;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -37,14 +40,17 @@ static PetscLogDouble SnapshotBytes(GritDem *dem, GritFluid fl)
 
 /* Create the output directory and prove it writable before any computing; refuse it if not
  * even one snapshot fits, warn if not all of the run's do. */
-PetscErrorCode GritOutputPrepare(GritOutput *out, GritDem *dem, GritFluid fl, PetscReal t_final, PetscInt max_steps)
+PetscErrorCode GritOutputPrepare(GritOutput *out, GritDem *dem, GritFluid fl, PetscReal t_final, PetscInt max_steps, PetscBool dry)
 {
   PetscLogDouble       freeb;
   const PetscLogDouble one = SnapshotBytes(dem, fl);
   PetscLogDouble       n   = 1;
   PetscFunctionBeginUser;
+  /* a snapshot at most every step: a shorter interval would never advance the next output time */
+  PetscCheck(out->interval == 0 || out->interval >= dem->dt, dem->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -out_interval = %g s is out of range: allowed 0 (off) or at least the time step dt = %g s", (double)out->interval, (double)dem->dt);
   if (!out->enabled) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(GritDirPrepare(dem->comm, out->dir, "-out_dir", one, "one snapshot", &freeb));
+  if (dry) PetscCall(GritDirCheck(dem->comm, out->dir, "-out_dir", one, "one snapshot", &freeb));
+  else PetscCall(GritDirPrepare(dem->comm, out->dir, "-out_dir", one, "one snapshot", &freeb));
   if (out->interval > 0) n = PetscFloorReal(t_final / out->interval) + 1;
   else if (out->every > 0) {
     PetscLogDouble steps = t_final / dem->dt;
@@ -94,7 +100,7 @@ static PetscErrorCode WriteInt(GritDem *dem, PetscViewer v, const char *name, co
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode GritSnapshotWrite(GritDem *dem, GritFluid fl, const char *path, const char *cache_key)
+PetscErrorCode GritSnapshotWrite(GritDem *dem, GritFluid fl, const char *path, const GritRunStamp *stamp, const char *cache_key)
 {
   GritGrains *g = &dem->gr;
   PetscViewer v;
@@ -119,6 +125,7 @@ PetscErrorCode GritSnapshotWrite(GritDem *dem, GritFluid fl, const char *path, c
   PetscCall(PetscOptionsGetAll(NULL, &opts));
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/", "options", PETSC_STRING, opts));
   PetscCall(PetscFree(opts));
+  if (stamp) PetscCall(GritRunStampWrite(stamp, v));
   if (cache_key) PetscCall(PetscViewerHDF5WriteAttribute(v, "/", "cache_key", PETSC_STRING, cache_key));
   PetscCall(PetscViewerHDF5PushGroup(v, "/grains"));
   PetscCall(WriteReal(dem, v, "position", 2, g->re[GR_X], g->re[GR_Y]));
@@ -218,7 +225,7 @@ PetscErrorCode GritOutputMaybeWrite(GritOutput *out, GritDem *dem, GritFluid fl)
     PetscErrorCode ierr;
     PetscCall(GritErrRecordInit(&rec));
     PetscCall(PetscPushErrorHandler(GritRecordErrorHandler, &rec));
-    ierr = out->count == out->test_fail_at ? PETSC_ERR_FILE_WRITE : GritSnapshotWrite(dem, fl, path, NULL);
+    ierr = out->count == out->test_fail_at ? PETSC_ERR_FILE_WRITE : GritSnapshotWrite(dem, fl, path, &out->stamp, NULL);
     if (ierr && !rec.code) PetscCall(PetscSNPrintf(rec.msg, sizeof rec.msg, "Injected write failure of snapshot %" PetscInt_FMT " (-out_test_fail_at)", out->test_fail_at));
     PetscCall(PetscPopErrorHandler());
     if (ierr) {
@@ -280,6 +287,11 @@ PetscErrorCode GritSnapshotReadGrains(GritDem *dem, const char *path, PetscReal 
   PetscCheck(has, dem->comm, PETSC_ERR_FILE_OPEN, "Cannot read grit snapshot %s", path);
   PetscCall(PetscViewerHDF5Open(PETSC_COMM_SELF, path, FILE_MODE_READ, &v));
   PetscCall(PetscViewerHDF5HasAttribute(v, "/", "n_grains", &has));
+  if (!has) {
+    PetscBool ck;
+    PetscCall(PetscViewerHDF5HasAttribute(v, "/", "checkpoint_format", &ck));
+    PetscCheck(!ck, PETSC_COMM_SELF, PETSC_ERR_FILE_UNEXPECTED, "%s is a grit checkpoint, not a snapshot: continue that run with -grit_restart %s", path, path);
+  }
   PetscCheck(has, PETSC_COMM_SELF, PETSC_ERR_FILE_UNEXPECTED, "%s is not a grit snapshot (no n_grains attribute)", path);
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/", "n_grains", PETSC_INT, NULL, &N));
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/", "time", PETSC_REAL, NULL, t));
@@ -339,6 +351,41 @@ PetscErrorCode GritSnapshotReadGrains(GritDem *dem, const char *path, PetscReal 
   PetscCall(ISDestroy(&lay));
   PetscCall(ISDestroy(&trc));
   if (match) *match = PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Before any compute: path (option) names a readable grit snapshot of N grains (rank 0 reads
+ * its attributes with HDF5 directly, without PETSc's error stack) */
+PetscErrorCode GritSnapshotCheckFile(MPI_Comm comm, const char *path, const char *option, PetscInt N)
+{
+  PetscMPIInt rank;
+  char        why[PETSC_MAX_PATH_LEN + 256] = "";
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  if (!rank) {
+    H5E_auto2_t fn;
+    void       *data;
+    hid_t       f;
+    H5Eget_auto2(H5E_DEFAULT, &fn, &data);
+    H5Eset_auto2(H5E_DEFAULT, NULL, NULL);
+    f = access(path, R_OK) ? -1 : H5Fopen(path, H5F_ACC_RDONLY, H5P_DEFAULT);
+    if (f < 0) snprintf(why, sizeof why, "%s %s: cannot read it as an HDF5 file", option, path);
+    else {
+      long long n = -1;
+      if (H5Aexists(f, "checkpoint_format") > 0) snprintf(why, sizeof why, "%s %s is a grit checkpoint, not a snapshot: continue that run with -grit_restart %s", option, path, path);
+      else if (H5Aexists(f, "n_grains") <= 0) snprintf(why, sizeof why, "%s %s is not a grit snapshot (no n_grains attribute)", option, path);
+      else {
+        hid_t a = H5Aopen(f, "n_grains", H5P_DEFAULT);
+        if (a < 0 || H5Aread(a, H5T_NATIVE_LLONG, &n) < 0) n = -1;
+        if (a >= 0) H5Aclose(a);
+        if (n != (long long)N) snprintf(why, sizeof why, "%s %s holds %lld grains but -grain_count is %" PetscInt_FMT, option, path, n, N);
+      }
+      H5Fclose(f);
+    }
+    H5Eset_auto2(H5E_DEFAULT, fn, data);
+  }
+  PetscCallMPI(MPI_Bcast(why, (PetscMPIInt)sizeof why, MPI_CHAR, 0, comm));
+  PetscCheck(!why[0], comm, PETSC_ERR_FILE_UNEXPECTED, "%s", why);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -416,6 +463,7 @@ PetscErrorCode GritOutputStateModule(GritOutput *out, GritStateModule *m)
 PetscErrorCode GritOutputDestroy(GritOutput *out)
 {
   PetscFunctionBeginUser;
+  PetscCall(GritDirUnlock(&out->lock));
   PetscCall(PetscFree(out->times));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

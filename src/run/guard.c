@@ -90,7 +90,7 @@ PetscErrorCode GritGuardReport(GritSim sim, GritGuardCause cause, const char *de
     PetscCall(GritErrRecordInit(&rec));
     PetscCall(PetscPushErrorHandler(GritRecordErrorHandler, &rec));
     if (!dem->dom.rank) ierr = GritMkdirP(sim->out.dir);
-    if (!ierr) ierr = GritSnapshotWrite(dem, sim->fl, path, NULL);
+    if (!ierr) ierr = GritSnapshotWrite(dem, sim->fl, path, &sim->out.stamp, NULL);
     PetscCall(PetscPopErrorHandler());
     if (ierr) PetscCall(PetscSNPrintf(diag, sizeof(diag), "could not write the diagnostic snapshot %s: %s", path, rec.msg));
     else PetscCall(PetscSNPrintf(diag, sizeof(diag), "diagnostic snapshot %s", path));

@@ -37,27 +37,81 @@ PetscErrorCode GritInitSetFromOptions(GritInit *in, MPI_Comm comm)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Rows of a triangular lattice of spacing s from the floor; grain id k at the k-th site. */
-static PetscErrorCode PlaceLattice(GritSim sim, PetscReal s, PetscBool jitter)
+/* Rows of a triangular lattice of spacing s from the floor; grain id k at the k-th site. With
+ * place false only counted: *nsites, the sites up to -grain_count (the check before compute). */
+static PetscErrorCode Lattice(GritSim sim, PetscReal s, PetscBool jitter, PetscBool place, PetscInt *nsites)
 {
   const GritParams *p  = &sim->dem.par;
   const PetscReal   ay = s * PetscSqrtReal(3.0) / 2;
   const PetscReal   vj = sim->init.vjitter;
-  PetscInt          id = 0, row = 0;
+  PetscInt          id = 0, row = 0, empty = 0;
   PetscFunctionBeginUser;
   while (id < p->N) {
     const PetscReal y  = p->a_max + row * ay;
     const PetscReal x0 = p->a_max + (row % 2 ? 0.5 * s : 0);
-    PetscCheck(y + p->a_max <= p->H, sim->comm, PETSC_ERR_ARG_OUTOFRANGE, "-grain_count %" PetscInt_FMT " does not fit in the cell: the initial lattice holds %" PetscInt_FMT " grains (reduce -grain_count, -init_lattice_gap or enlarge -cell_height)", p->N, id);
+    const PetscInt  id0 = id;
+    if (y + p->a_max > p->H) break;
     for (PetscReal x = x0; x + p->a_max <= p->W * (1 + 1e-12) && id < p->N; x += s, id++) {
-      const PetscReal a  = 0.5 * p->d * (1 + p->spread * (2 * GritHashUniform(sim->init.seed, 0, id) - 1));
-      const PetscReal jx = jitter ? (GritHashUniform(sim->init.seed, 3, id) - 0.5) * 0.5 * (s - 2 * p->a_max) : 0;
-      const PetscReal jy = jitter ? (GritHashUniform(sim->init.seed, 4, id) - 0.5) * 0.5 * (s - 2 * p->a_max) : 0;
-      const PetscReal th = 2 * PETSC_PI * GritHashUniform(sim->init.seed, 5, id);
-      PetscCall(GritDemAddGrain(&sim->dem, id, x + jx, y + jy, vj * PetscCosReal(th), vj * PetscSinReal(th), jitter ? a : 0.5 * p->d));
+      if (!place) continue;
+      {
+        const PetscReal a  = 0.5 * p->d * (1 + p->spread * (2 * GritHashUniform(sim->init.seed, 0, id) - 1));
+        const PetscReal jx = jitter ? (GritHashUniform(sim->init.seed, 3, id) - 0.5) * 0.5 * (s - 2 * p->a_max) : 0;
+        const PetscReal jy = jitter ? (GritHashUniform(sim->init.seed, 4, id) - 0.5) * 0.5 * (s - 2 * p->a_max) : 0;
+        const PetscReal th = 2 * PETSC_PI * GritHashUniform(sim->init.seed, 5, id);
+        PetscCall(GritDemAddGrain(&sim->dem, id, x + jx, y + jy, vj * PetscCosReal(th), vj * PetscSinReal(th), jitter ? a : 0.5 * p->d));
+      }
     }
+    empty = id == id0 ? empty + 1 : 0;
+    if (empty == 2) break; /* neither row parity holds a grain: the cell is narrower than a grain */
     row++;
   }
+  *nsites = id;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* the lattice spacing of an initial state, 0 when it has none */
+static PetscReal LatticeSpacing(GritSim sim)
+{
+  const GritInit *in = &sim->init;
+  if (in->type == GRIT_INIT_SETTLE) return 2 * sim->dem.par.a_max * (1 + in->lattice_gap);
+  if (in->type == GRIT_INIT_HEX) return in->hex_spacing * sim->dem.par.d;
+  return 0;
+}
+
+static PetscErrorCode PlaceLattice(GritSim sim, PetscReal s, PetscBool jitter)
+{
+  PetscInt n;
+  PetscFunctionBeginUser;
+  PetscCall(Lattice(sim, s, jitter, PETSC_TRUE, &n));
+  PetscCheck(n == sim->dem.par.N, sim->comm, PETSC_ERR_PLIB, "The initial lattice holds %" PetscInt_FMT " of %" PetscInt_FMT " grains (GritInitCheck passed it)", n, sim->dem.par.N);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Before any compute (also -grit_check): what the initial state needs - the lattice holds the
+ * grains, settling has gravity and a step count that fits, the cache directory is writable,
+ * the file to start from is a grit snapshot of -grain_count grains. */
+PetscErrorCode GritInitCheck(GritSim sim, PetscBool dry)
+{
+  GritInit         *in = &sim->init;
+  const GritParams *p  = &sim->dem.par;
+  const PetscReal   s  = LatticeSpacing(sim);
+  PetscFunctionBeginUser;
+  if (s > 0) {
+    PetscInt n;
+    PetscCall(Lattice(sim, s, PETSC_FALSE, PETSC_FALSE, &n));
+    PetscCheck(n >= p->N, sim->comm, PETSC_ERR_ARG_OUTOFRANGE, "-grain_count %" PetscInt_FMT " does not fit in the cell: the initial %s lattice (spacing %g m) of the %g m x %g m cell holds %" PetscInt_FMT " grains (reduce -grain_count or %s, or enlarge -cell_width/-cell_height)", p->N,
+               in->type == GRIT_INIT_HEX ? "hex" : "settling", (double)s, (double)p->W, (double)p->H, n, in->type == GRIT_INIT_HEX ? "-init_hex_spacing" : "-init_lattice_gap");
+  }
+  if (in->type == GRIT_INIT_SETTLE) {
+    PetscCheck(p->g > 0, sim->comm, PETSC_ERR_ARG_INCOMP, "Option -grain_gravity = %g with -init_type settle: without gravity the lattice does not settle (it would step for -init_settle_time %g s, %.3g steps, to no end); use -init_type hex or file, or -grain_gravity > 0", (double)p->g, (double)in->settle_tmax, (double)(in->settle_tmax / sim->dem.dt));
+    PetscCheck(in->settle_tmax / sim->dem.dt < (PetscReal)PETSC_MAX_INT - 1, sim->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -init_settle_time = %g s is %.3g time steps of dt = %g s: more than the largest step count %lld (PetscInt)", (double)in->settle_tmax, (double)(in->settle_tmax / sim->dem.dt), (double)sim->dem.dt, (long long)PETSC_MAX_INT);
+    if (in->use_cache) {
+      const PetscLogDouble one = 16384 + p->N * (5.0 * sizeof(PetscReal) + 3.0 * sizeof(PetscInt));
+      if (dry) PetscCall(GritDirCheck(sim->comm, in->cache_dir, "-init_cache_dir", one, "one cached packing", NULL));
+      else PetscCall(GritDirPrepare(sim->comm, in->cache_dir, "-init_cache_dir", one, "one cached packing", NULL));
+    }
+  }
+  if (in->type == GRIT_INIT_FILE) PetscCall(GritSnapshotCheckFile(sim->comm, in->file, "-init_file", p->N));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -172,12 +226,15 @@ PetscErrorCode GritInitApply(GritSim sim)
   case GRIT_INIT_NONE:
     break;
   case GRIT_INIT_HEX:
-    PetscCall(PlaceLattice(sim, in->hex_spacing * dem->par.d, PETSC_FALSE));
+    PetscCall(PlaceLattice(sim, LatticeSpacing(sim), PETSC_FALSE));
     PetscCall(Tag(sim));
     break;
   case GRIT_INIT_FILE: {
     PetscReal t;
+    char      src[PETSC_MAX_PATH_LEN + 32];
     PetscCall(GritSnapshotReadGrains(dem, in->file, &t, NULL, NULL)); /* keeps the file's tags */
+    PetscCall(PetscSNPrintf(src, sizeof src, "%s (-init_file)", in->file));
+    PetscCall(GritDemCheckGrains(dem, src)); /* the radii against the neighbour search, before any force */
   } break;
   case GRIT_INIT_SETTLE: {
     char      key[2048], path[PETSC_MAX_PATH_LEN];
@@ -194,21 +251,51 @@ PetscErrorCode GritInitApply(GritSim sim)
       }
     }
     if (!match) {
-      PetscCall(PlaceLattice(sim, 2 * dem->par.a_max * (1 + in->lattice_gap), PETSC_TRUE));
+      PetscCall(PlaceLattice(sim, LatticeSpacing(sim), PETSC_TRUE));
       PetscCall(Settle(sim));
       if (in->flip) PetscCall(Flip(sim));
       PetscCall(Rest(sim));
       dem->t    = 0;
       dem->step = 0;
-      if (in->use_cache) {
-        if (!dem->dom.rank) PetscCall(GritMkdirP(in->cache_dir));
-        PetscCallMPI(MPI_Barrier(sim->comm));
-        PetscCall(GritSnapshotWrite(dem, NULL, path, key));
+      if (in->use_cache) { /* the directory was proven writable before settling (GritInitCheck) */
+        PetscCall(GritSnapshotWrite(dem, NULL, path, NULL, key));
         PetscCall(PetscPrintf(sim->comm, "grit: cached the settled packing in %s\n", path));
       }
     }
     PetscCall(Tag(sim));
   } break;
   }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* ---- checkpoint: nothing to save (the state is the grains'), but a restart must continue the
+   run that this initial state began: its parameters are part of the scene fingerprint ---- */
+static PetscErrorCode InitFingerprint(void *ctx, GritFingerprint *fp)
+{
+  GritInit *in = (GritInit *)ctx;
+  PetscFunctionBeginUser;
+  PetscCall(GritFingerprintAdd(fp, "scene_init_type", "-init_type (0 settle, 1 hex, 2 file, 3 none)", in->type));
+  PetscCall(GritFingerprintAdd(fp, "scene_init_seed", "-init_seed", in->seed));
+  PetscCall(GritFingerprintAdd(fp, "scene_init_layers", "-init_layers", in->nlayers));
+  PetscCall(GritFingerprintAdd(fp, "scene_init_tracer_fraction", "-init_tracer_fraction", in->tracer_frac));
+  if (in->type == GRIT_INIT_SETTLE) {
+    PetscCall(GritFingerprintAdd(fp, "scene_init_lattice_gap", "-init_lattice_gap", in->lattice_gap));
+    PetscCall(GritFingerprintAdd(fp, "scene_init_settle_time", "-init_settle_time (s)", in->settle_tmax));
+    PetscCall(GritFingerprintAdd(fp, "scene_init_settle_ke", "-init_settle_ke", in->settle_ke));
+    PetscCall(GritFingerprintAdd(fp, "scene_init_settle_drag", "-init_settle_drag (1/s)", in->settle_drag));
+    PetscCall(GritFingerprintAdd(fp, "scene_init_flip", "-init_flip", in->flip));
+  }
+  if (in->type == GRIT_INIT_HEX) PetscCall(GritFingerprintAdd(fp, "scene_init_hex_spacing", "-init_hex_spacing", in->hex_spacing));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritInitStateModule(GritInit *in, GritStateModule *m)
+{
+  PetscFunctionBeginUser;
+  m->name        = "init";
+  m->fingerprint = InitFingerprint;
+  m->save        = NULL;
+  m->load        = NULL;
+  m->ctx         = in;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -53,26 +53,35 @@ size_t GritHelpText(char *buf, size_t len)
   return k;
 }
 
-/* With -options_left: an option nobody read is a typo. Before computing: grit's own prefixes
- * (not the solvers': PETSc reads some of theirs only in a solve); all = every option, once the
- * solvers have run. Solver options of a physics the run switched off are only a note. */
-PetscErrorCode GritSimCheckOptions(GritSim sim, PetscBool all)
+/* Typos. Always: an option under one of grit's own prefixes that no table declares (checked as soon
+ * as the tables are read). Unless -options_left no: an option under a solver prefix that the
+ * solvers did not read - before computing, once they are created and have read their options
+ * (also those PETSc reads only at a preconditioner set-up, on throw-away objects), except those
+ * PETSc reads only at the end of a solve, which wait for the first solve (all). With
+ * -options_left: every option, once the solvers have run. Options of the solver of a physics
+ * the run switched off are only a note. */
+PetscErrorCode GritRunCheckDeclared(MPI_Comm comm)
 {
-  const char *ours[NTABLES], *quiet[2];
-  PetscInt    nours = 0, nquiet = 0;
-  PetscBool   on = GritFluidOn(sim->fl);
   PetscFunctionBeginUser;
-  for (PetscInt k = 0; k < NTABLES; k++) {
-    PetscBool solver = PETSC_FALSE;
-    for (size_t s = 0; s < sizeof SolverPrefixes / sizeof SolverPrefixes[0]; s++) solver = (PetscBool)(solver || !strcmp(Tables[k]->prefix, SolverPrefixes[s]));
-    if (!solver) ours[nours++] = Tables[k]->prefix;
-  }
+  PetscCall(GritOptionsCheckDeclared(comm, Tables, NTABLES, SolverPrefixes, (PetscInt)(sizeof SolverPrefixes / sizeof SolverPrefixes[0])));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritSimCheckOptions(GritSim sim, PetscBool all, PetscBool lazy_ok)
+{
+  const char    *quiet[2];
+  PetscInt       nquiet = 0;
+  PetscBool      on     = GritFluidOn(sim->fl);
+  GritStrictness st;
+  PetscFunctionBeginUser;
+  PetscCall(GritOptionsGetStrictness(&st));
+  if (st == GRIT_STRICT_OFF) PetscFunctionReturn(PETSC_SUCCESS);
   {
-    GritFluidStats st;
-    PetscCall(GritFluidGetStats(sim->fl, &st));
-    if (!on || st.compressible) quiet[nquiet++] = "pressure_";
-    if (!on || !st.compressible) quiet[nquiet++] = "compress_";
+    GritFluidStats fs;
+    PetscCall(GritFluidGetStats(sim->fl, &fs));
+    if (!on || fs.compressible) quiet[nquiet++] = "pressure_";
+    if (!on || !fs.compressible) quiet[nquiet++] = "compress_";
   }
-  PetscCall(GritOptionsCheckUnused(sim->comm, all ? NULL : ours, all ? 0 : nours, quiet, nquiet, on ? "the other pressure model" : "-fluid_model none"));
+  PetscCall(GritOptionsCheckUnused(sim->comm, all && st == GRIT_STRICT_ALL ? NULL : SolverPrefixes, all && st == GRIT_STRICT_ALL ? 0 : (PetscInt)(sizeof SolverPrefixes / sizeof SolverPrefixes[0]), quiet, nquiet, on ? "the other pressure model" : "-fluid_model none", lazy_ok));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -76,6 +76,7 @@ struct _n_GritSim {
   GritCheckpoint ck;
   GritGuard      guard;
   PetscBool      restarted;
+  char           restart_path[PETSC_MAX_PATH_LEN]; /* the checkpoint -grit_restart resolved to (verified) */
   PetscInt       exit_code;            /* 128 + signal number after a signal stop, else 0 */
   PetscInt       options_check_solves; /* the full unused-option check is due once this many fluid solves are done (-1: done) */
   PetscLogStage  stage_settle, stage_run, stage_io;
@@ -94,11 +95,15 @@ PetscErrorCode GritSimDestroy(GritSim *);
 PetscErrorCode GritRunSetFromOptions(GritRunOptions *, MPI_Comm);
 PetscErrorCode GritOptionTables(const GritOptionTable *const **, PetscInt *);
 size_t         GritHelpText(char *buf, size_t len);             /* plain C: before PetscInitialize */
-PetscErrorCode GritSimCheckOptions(GritSim, PetscBool all);      /* unused options: grit's own (all: every prefix) */
+PetscErrorCode GritRunCheckDeclared(MPI_Comm);                   /* options under grit's prefixes that no table declares */
+/* unused options: the solvers' (all: every one, with -options_left); lazy_ok: not those PETSc reads at the end of a solve */
+PetscErrorCode GritSimCheckOptions(GritSim, PetscBool all, PetscBool lazy_ok);
 PetscErrorCode GritSimCheckScene(GritSim);                       /* -grit_check */
 
 PetscErrorCode GritInitSetFromOptions(GritInit *, MPI_Comm);
+PetscErrorCode GritInitCheck(GritSim, PetscBool dry); /* before compute: the lattice fits, settling can settle, cache dir, init file */
 PetscErrorCode GritInitApply(GritSim);
+PetscErrorCode GritInitStateModule(GritInit *, GritStateModule *); /* checkpoint: the initial state's parameters in the fingerprint */
 
 PetscErrorCode GritMonitorStep(GritSim, PetscBool force);
 PetscErrorCode GritMonitorSettle(GritSim, PetscReal ke, PetscReal ke0, PetscReal tmin);

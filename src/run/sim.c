@@ -9,6 +9,8 @@
  * guards' report. Then, in the time loop: guards, snapshot, monitor, checkpoint or signal. */
 #include "run.h"
 #include "../fluid/grid.h"
+#include <limits.h>
+#include <stdlib.h>
 
 PetscErrorCode GritSimCreate(MPI_Comm comm, GritSim *sim)
 {
@@ -41,6 +43,7 @@ PetscErrorCode GritSimSetFromOptions(GritSim sim)
   PetscCall(GritCheckpointSetFromOptions(&sim->ck, sim->comm, sim->out.dir));
   PetscCall(GritGuardSetFromOptions(&sim->guard, sim->comm));
   PetscCall(GritRunSetFromOptions(&sim->run, sim->comm));
+  PetscCall(GritRunCheckDeclared(sim->comm)); /* every table is read: a name under grit's prefixes they do not declare is a typo */
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -50,6 +53,11 @@ PetscErrorCode GritSimSetUpModules(GritSim sim)
   PetscFunctionBeginUser;
   PetscCall(GritDemSetUp(&sim->dem));
   PetscCall(GritFluidSetUp(sim->fl, &sim->dem));
+  {
+    GritStrictness st;
+    PetscCall(GritOptionsGetStrictness(&st));
+    if (st != GRIT_STRICT_OFF) PetscCall(GritFluidReadSolverOptions(sim->fl)); /* so that the check below sees the solvers' options read */
+  }
   /* what a checkpoint holds, in the order a restart loads it */
   PetscCall(GritDemStateModule(&sim->dem, &m));
   PetscCall(GritCheckpointRegister(&sim->ck, &m));
@@ -57,7 +65,15 @@ PetscErrorCode GritSimSetUpModules(GritSim sim)
   PetscCall(GritCheckpointRegister(&sim->ck, &m));
   PetscCall(GritOutputStateModule(&sim->out, &m));
   PetscCall(GritCheckpointRegister(&sim->ck, &m));
-  PetscCall(GritSimCheckOptions(sim, PETSC_FALSE)); /* every module has read its options now */
+  PetscCall(GritInitStateModule(&sim->init, &m));
+  PetscCall(GritCheckpointRegister(&sim->ck, &m));
+  {
+    PetscBool exact;
+    char      why[256];
+    PetscCall(GritFluidCheckpointable(sim->fl, &exact, why, sizeof why));
+    if (!exact) PetscCall(GritCheckpointSetInexact(&sim->ck, why));
+  }
+  PetscCall(GritSimCheckOptions(sim, PETSC_FALSE, PETSC_TRUE)); /* every module has read its options now */
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -69,29 +85,88 @@ static PetscLogDouble CheckpointBytes(GritSim sim)
   return b;
 }
 
+/* Before anything large is allocated (also -grit_check): the rules that need several modules
+ * and the memory the run needs against what the hosts have. */
+static PetscErrorCode Preflight(GritSim sim, PetscBool dry)
+{
+  PetscLogDouble need, part, avail;
+  PetscInt       Mx, My;
+  PetscMPIInt    size;
+  char           dem[256], fl[128], what[512];
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_size(sim->comm, &size));
+  PetscCall(GritDemMemoryEstimate(&sim->dem, size, &need, &Mx, &My, dem, sizeof dem));
+  PetscCall(GritFluidMemoryEstimate(sim->fl, Mx, My, size, &part, fl, sizeof fl));
+  need += part + 100e6; /* + the libraries and buffers of a process */
+  if (!sim->run.restart[0] && sim->init.type == GRIT_INIT_FILE) need += 48.0 * sim->dem.par.N; /* every rank reads the whole file */
+  PetscCall(PetscSNPrintf(what, sizeof what, "%s%s%s, per rank %.3g GB", dem, fl[0] ? ", " : "", fl, need / 1e9));
+  PetscCall(GritMemoryCheck(sim->comm, need, what, &avail));
+  if (dry) PetscCall(PetscPrintf(sim->comm, "grit: memory: about %.3g GB per rank (%s); %.3g GB available on the fullest host\n", need / 1e9, what, avail / 1e9));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Every path before any compute (also -grit_check, dry: nothing created): output, checkpoint,
+ * the initial state's (lattice, cache, file). */
+static PetscErrorCode Paths(GritSim sim, PetscBool dry)
+{
+  GritCheckpoint *ck       = &sim->ck;
+  const PetscBool restart  = (PetscBool)(sim->run.restart[0] != 0);
+  const PetscBool periodic = (PetscBool)(ck->every > 0 || ck->minutes > 0 || ck->at_end);
+  GritRunStamp    stamp;
+  PetscFunctionBeginUser;
+  PetscCall(GritOutputPrepare(&sim->out, &sim->dem, sim->fl, sim->dem.t_final, sim->dem.max_steps, dry));
+  PetscCall(GritCheckpointPrepare(ck, CheckpointBytes(sim), dry));
+  /* the run: a new one, or the one of the checkpoint it continues (verified, compatible) */
+  if (restart) {
+    PetscCall(GritCheckpointFind(ck, sim->run.restart, sim->restart_path, sizeof sim->restart_path, &stamp));
+    PetscCall(GritCheckpointCheckCompatible(ck, sim->restart_path));
+  } else {
+    PetscCall(GritInitCheck(sim, dry));
+    PetscCall(GritRunStampCreate(sim->comm, sim->init.seed, &stamp));
+  }
+  sim->out.stamp = stamp;
+  ck->stamp      = stamp;
+  { /* the directories: no other live run in them (a lock), no other run's output in them */
+    char      what[96], od[PETSC_MAX_PATH_LEN] = "", cd[PETSC_MAX_PATH_LEN] = "";
+    PetscBool cdir, same;
+    PetscCall(PetscSNPrintf(what, sizeof what, "run %s", stamp.id));
+    if (!realpath(sim->out.dir, od)) PetscCall(PetscStrncpy(od, sim->out.dir, sizeof od));
+    if (!realpath(ck->dir, cd)) PetscCall(PetscStrncpy(cd, ck->dir, sizeof cd));
+    PetscCall(PetscStrcmp(od, cd, &same));
+    PetscCall(PetscTestDirectory(ck->dir, 'r', &cdir));
+    if (sim->out.enabled) {
+      PetscCall(GritDirLock(sim->comm, sim->out.dir, "-out_dir", what, dry, &sim->out.lock));
+      PetscCall(GritOutputClaim(&sim->out, sim->comm, restart, dry));
+    }
+    if (periodic && !(same && sim->out.enabled)) PetscCall(GritDirLock(sim->comm, ck->dir, "-checkpoint_dir", what, dry, &ck->lock));
+    if (periodic || (ck->on_signal && cdir)) PetscCall(GritCheckpointClaim(ck, &stamp, sim->out.overwrite, dry));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritSimSetUp(GritSim sim)
 {
   GritFluidStats st;
   PetscFunctionBeginUser;
+  PetscCall(Preflight(sim, PETSC_FALSE));
   PetscCall(GritSimSetUpModules(sim));
-  PetscCall(GritOutputPrepare(&sim->out, &sim->dem, sim->fl, sim->dem.t_final, sim->dem.max_steps)); /* before any compute (settling is compute) */
-  PetscCall(GritCheckpointPrepare(&sim->ck, CheckpointBytes(sim)));
+  PetscCall(Paths(sim, PETSC_FALSE)); /* before any compute (settling is compute) */
   /* then the solvers' options: PETSc reads some (monitors, reasons) only in a solve, so the
      check waits for the next solve of a restarted run and for the first TS step (the second
      fluid solve) of a compressible one; GritSimStep does it when due */
   sim->options_check_solves = -1;
   if (sim->run.restart[0]) {
-    PetscCall(GritCheckpointRestart(&sim->ck, sim->run.restart));
+    PetscCall(GritCheckpointRestart(&sim->ck, sim->restart_path));
     sim->restarted = PETSC_TRUE;
     PetscCall(GritFluidGetStats(sim->fl, &st));
     sim->options_check_solves = GritFluidOn(sim->fl) ? st.nsolves + 1 : 0;
   } else {
     PetscCall(GritInitApply(sim));
-    PetscCall(GritDemCheckGrains(&sim->dem));
+    PetscCall(GritDemCheckGrains(&sim->dem, "the initial state"));
     PetscCall(GritSimPrime(sim));
     PetscCall(GritFluidGetStats(sim->fl, &st));
     if (GritFluidOn(sim->fl) && st.compressible) sim->options_check_solves = 2;
-    else PetscCall(GritSimCheckOptions(sim, PETSC_TRUE));
+    else PetscCall(GritSimCheckOptions(sim, PETSC_TRUE, PETSC_FALSE));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -167,7 +242,7 @@ PetscErrorCode GritSimStep(GritSim sim)
     GritFluidStats fs;
     PetscCall(GritFluidGetStats(sim->fl, &fs));
     if (!GritFluidOn(sim->fl) || fs.nsolves >= sim->options_check_solves) {
-      PetscCall(GritSimCheckOptions(sim, PETSC_TRUE));
+      PetscCall(GritSimCheckOptions(sim, PETSC_TRUE, PETSC_FALSE));
       sim->options_check_solves = -1;
     }
   }
@@ -183,7 +258,11 @@ static PetscErrorCode Checkpoints(GritSim sim, PetscBool *stop)
   PetscFunctionBeginUser;
   *stop = PETSC_FALSE;
   PetscCall(GritCheckpointPoll(&sim->ck, sim->dem.step, &act, &sig, &reason));
-  if (act == GRIT_CKPT_SIGNAL) {
+  if (act == GRIT_CKPT_SIGNAL && !sim->ck.exact) {
+    PetscCall(PetscPrintf(sim->comm, "grit: caught %s at step %" PetscInt_FMT ", t = %.9g s: stopping without a checkpoint (%s)\n", reason, sim->dem.step, (double)sim->dem.t, sim->ck.inexact));
+    sim->exit_code = 128 + sig;
+    *stop          = PETSC_TRUE;
+  } else if (act == GRIT_CKPT_SIGNAL) {
     PetscCall(PetscPrintf(sim->comm, "grit: caught %s at step %" PetscInt_FMT ", t = %.9g s: writing a checkpoint and stopping\n", reason, sim->dem.step, (double)sim->dem.t));
     PetscCall(GritCheckpointWrite(&sim->ck, sim->dem.t, sim->dem.step, reason));
     PetscCall(PetscPrintf(sim->comm, "grit: stopped by %s; continue with -grit_restart %s\n", reason, sim->ck.dir));
@@ -218,6 +297,7 @@ PetscErrorCode GritSimRun(GritSim sim)
   }
   PetscCall(GritMonitorStep(sim, PETSC_TRUE));
   sim->mon.wallw = sim->mon.wall0;
+  GritCheckpointArmSignals(); /* a signal now gets a checkpoint */
   while (!stop && dem->t < dem->t_final - 0.5 * dem->dt && (dem->max_steps < 0 || dem->step < dem->max_steps)) {
     if (dem->step - sim->mon.step0 == sim->run.timing_warmup && sim->run.timing_warmup > 0) {
       PetscCallMPI(MPI_Barrier(sim->comm));
@@ -250,11 +330,19 @@ PetscErrorCode GritSimRun(GritSim sim)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* -grit_check: the scene set up to the grains, shown, and no further */
+/* -grit_check: everything a run checks before it computes - options, rules, memory, paths -
+ * without creating anything; the scene shown, and no further */
 PetscErrorCode GritSimCheckScene(GritSim sim)
 {
   PetscFunctionBeginUser;
+  PetscCall(Preflight(sim, PETSC_TRUE));
   PetscCall(GritSimSetUpModules(sim));
+  PetscCall(Paths(sim, PETSC_TRUE));
+  {
+    GritStrictness st;
+    PetscCall(GritOptionsGetStrictness(&st)); /* no solve follows: what a run would refuse after its first solve, now */
+    if (st == GRIT_STRICT_ALL) PetscCall(GritSimCheckOptions(sim, PETSC_TRUE, PETSC_TRUE));
+  }
   PetscCall(GritSimView(sim, PETSC_VIEWER_STDOUT_WORLD));
   PetscCall(PetscPrintf(sim->comm, "grit: -grit_check: the scene is valid\n"));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -276,6 +364,7 @@ PetscErrorCode GritSimDestroy(GritSim *sim)
   PetscCall(GritFluidDestroy(&(*sim)->fl));
   PetscCall(GritDemDestroy(&(*sim)->dem));
   PetscCall(GritOutputDestroy(&(*sim)->out));
+  PetscCall(GritCheckpointDestroy(&(*sim)->ck));
   PetscCall(PetscFree(*sim));
   PetscCall(GritOptionsClearDefaults()); /* the solver defaults grit set are not the user's unused options */
   PetscFunctionReturn(PETSC_SUCCESS);

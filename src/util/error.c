@@ -28,3 +28,24 @@ PetscErrorCode GritRecordErrorHandler(MPI_Comm comm, int line, const char *fun, 
   }
   return n;
 }
+
+/* PETSc's traceback lists every option not yet used after the message of any error: before a
+ * solve that is every solver option, so the list misleads (and grit names a misspelt option
+ * itself). Marked as used, the options are not listed. */
+PetscErrorCode GritQuietErrorHandler(MPI_Comm comm, int line, const char *fun, const char *file, PetscErrorCode n, PetscErrorType p, const char *mess, void *ctx)
+{
+  if (p == PETSC_ERROR_INITIAL) {
+    PetscInt n_left = 0;
+    char   **names = NULL, **values = NULL;
+    if (!PetscOptionsLeftGet(NULL, &n_left, &names, &values)) {
+      for (PetscInt i = 0; i < n_left; i++) {
+        char      name[256];
+        PetscBool set;
+        snprintf(name, sizeof name, "-%s", names[i]);
+        (void)PetscOptionsHasName(NULL, NULL, name, &set); /* a query marks it used */
+      }
+      (void)PetscOptionsLeftRestore(NULL, &n_left, &names, &values);
+    }
+  }
+  return PetscTraceBackErrorHandler(comm, line, fun, file, n, p, mess, ctx);
+}

@@ -262,29 +262,126 @@ PetscErrorCode GritOptionsClearDefaults(void)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode GritOptionsStrict(PetscBool *strict)
+/* ---- the unused-option checks ---- */
+static int Strictness = -1; /* GritStrictness once captured; -1: read -options_left from the database */
+
+PetscErrorCode GritOptionsCaptureStrictness(void)
 {
   PetscBool set, val = PETSC_TRUE;
+  char      s[16];
   PetscFunctionBeginUser;
-  PetscCall(PetscOptionsGetBool(NULL, NULL, "-options_left", &val, &set));
-  *strict = (PetscBool)(set && val);
+  PetscCall(PetscOptionsGetString(NULL, NULL, "-options_left", s, sizeof s, &set));
+  if (set && s[0]) PetscCall(PetscOptionsGetBool(NULL, NULL, "-options_left", &val, NULL));
+  Strictness = !set ? GRIT_STRICT_SOLVERS : val ? GRIT_STRICT_ALL : GRIT_STRICT_OFF;
+  /* grit checks the options itself: PETSc's own list would follow every error (its traceback
+     prints it) and a successful -grit_check, and name options grit already named */
+  PetscCall(PetscOptionsClearValue(NULL, "-options_left"));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode GritOptionsCheckUnused(MPI_Comm comm, const char *const *only, PetscInt nonly, const char *const *quiet, PetscInt nquiet, const char *why)
+PetscErrorCode GritOptionsGetStrictness(GritStrictness *st)
+{
+  PetscFunctionBeginUser;
+  if (Strictness < 0) { /* not captured (the tests): -options_left as PETSc reads it */
+    PetscBool set, val = PETSC_TRUE;
+    PetscCall(PetscOptionsGetBool(NULL, NULL, "-options_left", &val, &set));
+    *st = !set ? GRIT_STRICT_SOLVERS : val ? GRIT_STRICT_ALL : GRIT_STRICT_OFF;
+  } else *st = (GritStrictness)Strictness;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritOptionsStrict(PetscBool *strict)
+{
+  GritStrictness st = GRIT_STRICT_SOLVERS;
+  PetscFunctionBeginUser;
+  PetscCall(GritOptionsGetStrictness(&st));
+  *strict = (PetscBool)(st == GRIT_STRICT_ALL);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* edit distance of two option names (a typo's distance to the name meant), capped */
+static int Distance(const char *a, const char *b)
+{
+  int       d[64][64];
+  const int n = (int)PetscMin(strlen(a), 63), m = (int)PetscMin(strlen(b), 63);
+  for (int i = 0; i <= n; i++) d[i][0] = i;
+  for (int j = 0; j <= m; j++) d[0][j] = j;
+  for (int i = 1; i <= n; i++)
+    for (int j = 1; j <= m; j++) {
+      int v = d[i - 1][j - 1] + (a[i - 1] != b[j - 1]);
+      v     = PetscMin(v, d[i - 1][j] + 1);
+      v     = PetscMin(v, d[i][j - 1] + 1);
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) v = PetscMin(v, d[i - 2][j - 2] + 1); /* transposition */
+      d[i][j] = v;
+    }
+  return d[n][m];
+}
+
+PetscErrorCode GritOptionsCheckDeclared(MPI_Comm comm, const GritOptionTable *const *tabs, PetscInt ntab, const char *const *skip, PetscInt nskip)
+{
+  PetscInt n;
+  char   **names, **values;
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsLeftGet(NULL, &n, &names, &values));
+  for (PetscInt i = 0; i < n; i++) {
+    const GritOptionTable *T = NULL;
+    PetscBool              declared = PETSC_FALSE;
+    for (PetscInt t = 0; t < ntab && !T; t++) {
+      PetscBool solver = PETSC_FALSE;
+      for (PetscInt k = 0; k < nskip; k++) solver = (PetscBool)(solver || !strcmp(tabs[t]->prefix, skip[k]));
+      if (!solver && !strncmp(names[i], tabs[t]->prefix, strlen(tabs[t]->prefix))) T = tabs[t];
+    }
+    if (!T) continue;
+    for (PetscInt k = 0; k < T->n && !declared; k++) declared = (PetscBool)!strcmp(names[i] + strlen(T->prefix), T->opts[k].name + 1);
+    if (declared) continue; /* a staged option, read later by its object */
+    {
+      char        msg[512], best[96] = "";
+      int         bd = 3; /* suggest a name at most 2 edits away */
+      for (PetscInt t = 0; t < ntab; t++)
+        for (PetscInt k = 0; k < tabs[t]->n; k++) {
+          char full[96];
+          int  dd;
+          if (tabs[t]->opts[k].flags & GRIT_OPT_HIDDEN) continue;
+          snprintf(full, sizeof full, "%s%s", tabs[t]->prefix, tabs[t]->opts[k].name + 1);
+          dd = Distance(names[i], full);
+          if (dd < bd) {
+            bd = dd;
+            snprintf(best, sizeof best, "%s", full);
+          }
+        }
+      PetscCall(PetscSNPrintf(msg, sizeof msg, "Unknown option -%s: grit has no option of that name under -%s%s%s%s (-help grit lists them)", names[i], T->prefix, best[0] ? "; did you mean -" : "", best, best[0] ? "?" : ""));
+      PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
+      SETERRQ(comm, PETSC_ERR_ARG_WRONG, "%s", msg);
+    }
+  }
+  PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* PETSc reads these only at the end of a solve (views, reasons) or of an assembly */
+static PetscBool ReadLazily(const char *name)
+{
+  static const char *const sfx[] = {"_converged_reason", "_view", "_view_pre", "_view_solution", "_view_rhs", "_view_mat", "_view_pmat", "_view_final_residual", "_view_eigenvalues", "_view_eigenvalues_explicit", "_view_singularvalues", "_view_mat_explicit", "_view_preconditioned_operator_explicit", "_test_local_min", "_compare_explicit", "_compare_explicit_draw", "_compare_explicit_draw_contour", "_compare_operator", "_converged_rate"};
+  const size_t             n     = strlen(name);
+  for (size_t k = 0; k < sizeof sfx / sizeof sfx[0]; k++) {
+    const size_t m = strlen(sfx[k]);
+    if (n > m && !strcmp(name + n - m, sfx[k])) return PETSC_TRUE;
+  }
+  return PETSC_FALSE;
+}
+
+PetscErrorCode GritOptionsCheckUnused(MPI_Comm comm, const char *const *only, PetscInt nonly, const char *const *quiet, PetscInt nquiet, const char *why, PetscBool lazy_ok)
 {
   /* read by PETSc itself at finalize */
   static const char *const late[] = {"log_view", "options_left", "malloc_dump", "malloc_debug", "memory_view", "log_view_memory", "help"};
-  PetscBool                strict = PETSC_FALSE, noted = PETSC_FALSE;
+  PetscBool                noted  = PETSC_FALSE;
   PetscInt                 n;
   char                   **names, **values;
   PetscFunctionBeginUser;
-  PetscCall(GritOptionsStrict(&strict));
-  if (!strict) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PetscOptionsLeftGet(NULL, &n, &names, &values));
   for (PetscInt i = 0; i < n; i++) {
     PetscBool skip = GritOptionsIsDefault(names[i]), off = PETSC_FALSE;
-    for (size_t k = 0; k < sizeof late / sizeof late[0]; k++) skip = (PetscBool)(skip || !strcmp(names[i], late[k]));
+    for (size_t k = 0; k < sizeof late / sizeof late[0]; k++) skip = (PetscBool)(skip || !strcmp(names[i], late[k]) || !strncmp(names[i], "log_view", 8));
     if (!skip && only) {
       PetscBool mine = PETSC_FALSE;
       for (PetscInt k = 0; k < nonly; k++) mine = (PetscBool)(mine || !strncmp(names[i], only[k], strlen(only[k])));
@@ -297,6 +394,7 @@ PetscErrorCode GritOptionsCheckUnused(MPI_Comm comm, const char *const *only, Pe
       noted = PETSC_TRUE;
       continue;
     }
+    if (lazy_ok && ReadLazily(names[i])) continue; /* checked again after the first solve */
     {
       char msg[512];
       PetscCall(PetscSNPrintf(msg, sizeof(msg), "Unknown or unused option -%s%s%s (check its spelling; -help lists every option)", names[i], values[i] ? " " : "", values[i] ? values[i] : ""));

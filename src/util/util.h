@@ -64,11 +64,21 @@ PetscErrorCode GritOptionsMarkdown(const GritOptionTable *const *, PetscInt ntab
 PetscErrorCode GritOptionsSetDefault(const char *name, const char *value);
 PetscErrorCode GritOptionsClearDefaults(void);
 PetscBool      GritOptionsIsDefault(const char *name);
-/* with -options_left (not "no"): every option left unused whose name starts with one of the
-   prefixes only[] (NULL: any option) is an error naming it, except those under quiet[] (the
-   solvers of a physics the run switched off: a note, why) */
-PetscErrorCode GritOptionsCheckUnused(MPI_Comm, const char *const *only, PetscInt nonly, const char *const *quiet, PetscInt nquiet, const char *why);
-PetscErrorCode GritOptionsStrict(PetscBool *strict);
+/* How strictly unused options are errors: -options_left no: off (only undeclared names under
+   grit's own prefixes, always); not given: also the solvers' options; -options_left: every option */
+typedef enum { GRIT_STRICT_OFF, GRIT_STRICT_SOLVERS, GRIT_STRICT_ALL } GritStrictness;
+/* main, after PetscInitialize: read -options_left and take it out of the database (grit checks the
+   options itself; PETSc would list them again after every error and a successful check) */
+PetscErrorCode GritOptionsCaptureStrictness(void);
+PetscErrorCode GritOptionsGetStrictness(GritStrictness *);
+PetscErrorCode GritOptionsStrict(PetscBool *strict); /* GRIT_STRICT_ALL */
+/* an option under the prefix of one of the tables (except those in skip[], the solvers' prefixes
+   shared with PETSc) that the table does not declare is an error naming it and the nearest name */
+PetscErrorCode GritOptionsCheckDeclared(MPI_Comm, const GritOptionTable *const *, PetscInt ntab, const char *const *skip, PetscInt nskip);
+/* every option left unused whose name starts with one of the prefixes only[] (NULL: any option)
+   is an error naming it, except those under quiet[] (the solvers of a physics the run switched
+   off: a note, why) and, with lazy_ok, those PETSc reads only at the end of a solve */
+PetscErrorCode GritOptionsCheckUnused(MPI_Comm, const char *const *only, PetscInt nonly, const char *const *quiet, PetscInt nquiet, const char *why, PetscBool lazy_ok);
 
 /* ------------------------------------------------------------------ */
 /* Error record: an error handler that keeps the first message of an error */
@@ -79,6 +89,8 @@ typedef struct {
 } GritErrRecord;
 PetscErrorCode GritErrRecordInit(GritErrRecord *);
 PetscErrorCode GritRecordErrorHandler(MPI_Comm, int, const char *, const char *, PetscErrorCode, PetscErrorType, const char *, void *);
+/* PETSc's traceback without its list of unused options (main installs it) */
+PetscErrorCode GritQuietErrorHandler(MPI_Comm, int, const char *, const char *, PetscErrorCode, PetscErrorType, const char *, void *);
 
 /* ------------------------------------------------------------------ */
 /* File system */
@@ -88,10 +100,30 @@ PetscErrorCode GritFreeBytes(const char *dir, PetscLogDouble *bytes); /* -1 if u
    need bytes free; *freeb (may be NULL) the free bytes (-1: unknown) */
 PetscErrorCode GritDirPrepare(MPI_Comm, const char *dir, const char *option, PetscLogDouble need, const char *what, PetscLogDouble *freeb);
 void           GritSyncPath(const char *path); /* fsync a file or directory, best effort */
+/* as GritDirPrepare, but creates nothing: an existing dir writable, else its nearest existing
+   parent (where it would be made) writable; the free space there */
+PetscErrorCode GritDirCheck(MPI_Comm, const char *dir, const char *option, PetscLogDouble need, const char *what, PetscLogDouble *freeb);
+
+/* A lock on a directory for the life of the process (rank 0; the kernel releases it at any exit,
+   a crash included): a second holder is refused, naming the holder - pid, host, start time and
+   what (written into the lock file). test_only: refuse if held, lock nothing, create nothing. */
+typedef struct {
+  int  fd;
+  char path[PETSC_MAX_PATH_LEN];
+} GritDirLockHandle;
+PetscErrorCode GritDirLock(MPI_Comm, const char *dir, const char *option, const char *what, PetscBool test_only, GritDirLockHandle *);
+PetscErrorCode GritDirUnlock(GritDirLockHandle *);
+
+/* ------------------------------------------------------------------ */
+/* Memory: need (bytes on this rank) against what its host has for all its ranks; refused, naming
+   the host and what (the largest parts), when it is more; *avail the host's available bytes (-1: unknown) */
+PetscErrorCode GritMemoryCheck(MPI_Comm, PetscLogDouble need, const char *what, PetscLogDouble *avail);
 
 /* ------------------------------------------------------------------ */
 /* Counter-based random numbers: uniform in [0,1) from (seed, stream, id), rank-independent */
 PetscReal GritHashUniform(PetscInt seed, PetscInt stream, PetscInt id);
+/* CRC-32 as zlib's crc32 (0 to start) */
+unsigned int GritCRC32(unsigned int crc, const void *buf, size_t n);
 
 /* ------------------------------------------------------------------ */
 /* Module state for checkpoints: each module states what a restart must not change (its
@@ -113,7 +145,7 @@ PetscErrorCode GritFingerprintAdd(GritFingerprint *, const char *key, const char
 typedef struct {
   const char *name;                                    /* the module's group in the checkpoint */
   PetscErrorCode (*fingerprint)(void *, GritFingerprint *);
-  PetscErrorCode (*save)(void *, PetscViewer);           /* collective; HDF5 viewer open for writing */
-  PetscErrorCode (*load)(void *, PetscViewer);           /* collective; the state exactly as saved */
+  PetscErrorCode (*save)(void *, PetscViewer);           /* collective; HDF5 viewer open for writing (NULL: nothing to save) */
+  PetscErrorCode (*load)(void *, PetscViewer);           /* collective; the state exactly as saved (NULL: nothing) */
   void *ctx;
 } GritStateModule;

@@ -29,7 +29,7 @@ print(f"{np.sqrt(np.mean(e**2)):.2e} | {e.max():.2e} | {np.abs(pa - pb).max() / 
 PY
 }
 tight=(-compress_mass_rtol 1e-14 -compress_snes_rtol 1e-12 -compress_ksp_rtol 1e-12)
-tref=$(runit ref -fluid_solve_every 1 -compress_ts_type bdf "${tight[@]}")
+tref=$(runit ref -fluid_solve_every 1 -compress_ts_type bdf2 "${tight[@]}")
 echo "# $(basename "$scene"), T = $T s; reference: BDF2, TS step = grain step, Newton/GMRES to 1e-12: $tref s"
 echo "| scheme | solver | fluid step (grain steps) | wall (s) | RMS error (d) | max error (d) | pressure error / range |"
 echo "|---|---|---|---|---|---|---|"
@@ -38,9 +38,9 @@ row() { # label scheme solver-label k options...
   local t=$(runit $name -fluid_solve_every $k "$@")
   echo "| $sch | $sl | $k | $t | $(err $name) |"
 }
-row floor bdf "reference settings, 1x2 ranks" 1 -compress_ts_type bdf "${tight[@]}" -da_processors_x 1 -da_processors_y 2
-for k in 1 2 5 10 20 50; do row bdf-k$k bdf newton $k -compress_ts_type bdf; done
-for k in 10 50; do row bdf-ko-k$k bdf "ksponly, PC lagged 5" $k -compress_ts_type bdf -compress_snes_type ksponly -compress_snes_lag_preconditioner 5 -compress_snes_lag_preconditioner_persists; done
+row floor bdf2 "reference settings, 1x2 ranks" 1 -compress_ts_type bdf2 "${tight[@]}" -da_processors_x 1 -da_processors_y 2
+for k in 1 2 5 10 20 50; do row bdf-k$k bdf2 newton $k -compress_ts_type bdf2; done
+for k in 10 50; do row bdf-ko-k$k bdf2 "ksponly, PC lagged 5" $k -compress_ts_type bdf2 -compress_snes_type ksponly -compress_snes_lag_preconditioner 5 -compress_snes_lag_preconditioner_persists; done
 for k in 1 10 50; do row cn-k$k cn newton $k -compress_ts_type cn; done
 for k in 10 50; do row ark-k$k "arkimex l2" newton $k -compress_ts_type arkimex -compress_ts_arkimex_type l2; done
 for k in 10 50; do row be-k$k beuler newton $k -compress_ts_type beuler; done

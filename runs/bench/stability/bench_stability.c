@@ -61,7 +61,7 @@ static PetscErrorCode Run(Grid *g, DM da, Vec F, PetscReal K, const char *scheme
   char           type[64], theta[32] = "";
   PetscLogDouble t0, t1;
   PetscFunctionBeginUser;
-  /* scheme names: cn, bdf, beuler, theta0.6 (theta method, endpoint), arkimex-<type> */
+  /* scheme names: cn, bdf2 (grit's), bdf (PETSc's), beuler, theta0.6 (theta method, endpoint), arkimex-<type> */
   if (!strncmp(scheme, "theta", 5)) {
     PetscCall(PetscStrncpy(type, "theta", sizeof(type)));
     PetscCall(PetscStrncpy(theta, scheme + 5, sizeof(theta)));
@@ -117,7 +117,7 @@ int main(int argc, char **argv)
   PetscCall(PetscOptionsGetReal(NULL, NULL, "-grain_dt", &gdt, NULL));
   PetscCall(PetscOptionsGetStringArray(NULL, NULL, "-schemes", schemes, &nsch, NULL));
   if (!nsch || nsch == 16) {
-    const char *def[] = {"cn", "theta0.6", "beuler", "bdf", "arkimex-1bee", "arkimex-l2", "arkimex-3"};
+    const char *def[] = {"cn", "theta0.6", "beuler", "bdf2", "bdf", "arkimex-1bee", "arkimex-l2"}; /* arkimex-3 (explicit first stage) is refused: its first TSStep takes two steps */
     nsch = 7;
     for (int k = 0; k < nsch; k++) PetscCall(PetscStrallocpy(def[k], &schemes[k]));
   }
@@ -145,7 +145,7 @@ int main(int argc, char **argv)
     {
       const PetscInt nref = 1000 * nsteps;
       GritCompress   C;
-      PetscCall(PetscOptionsSetValue(NULL, "-compress_ts_type", "bdf"));
+      PetscCall(PetscOptionsSetValue(NULL, "-compress_ts_type", "bdf2"));
       PetscCall(GritCompressCreate(g.daf, g.hx, g.hy, K, 0.9, &C));
       PetscCall(Bump(&g, 2000, 2.5 * g.hx, pref));
       PetscCall(GritCompressInitialize(C, F, 0, pref));
