@@ -24,7 +24,7 @@ add_library(gritcore STATIC
   src/dem/params.c src/dem/grains.c src/dem/domain.c src/dem/contact.c src/dem/events.c src/dem/engine.c
   src/fluid/events.c src/fluid/deposit.c src/fluid/schedule.c src/fluid/forces.c src/fluid/pressure.c src/fluid/bdf2.c src/fluid/compress.c src/fluid/fluid.c
   src/io/snapshot.c src/io/checkpoint.c src/io/seal.c src/io/owner.c
-  src/run/options.c src/run/guard.c src/run/inject.c src/run/init.c src/run/monitor.c src/run/sim.c)
+  src/run/options.c src/run/guard.c src/run/stop.c src/run/inject.c src/run/init.c src/run/monitor.c src/run/sim.c)
 target_include_directories(gritcore PUBLIC src)
 target_link_libraries(gritcore PUBLIC PkgConfig::PETSC PkgConfig::HDF5 MPI::MPI_C m)
 target_compile_options(gritcore PRIVATE -Wall -Wextra -Wno-unused-parameter)

@@ -966,11 +966,64 @@ def case_validation(args):
     print(f"validation: SIGINT while settling: exit {g.returncode} after {time.time() - t0:.2f} s")
 
 
+def lowest_bottom(path):
+    d, a = load(path)
+    return float(np.min(d["position"][:, 1] - d["radius"].ravel())), a
+
+
+def case_stop(args):
+    """Stop criteria. -stop_floor_distance D: a dry flipped packing falls freely; the run ends
+    at the first check (every -stop_every steps) after the lowest grain's bottom passed D d: at
+    the end it is at most D d above the floor and more than D d - v k dt, v = g t the free-fall
+    speed, k dt the time between checks. -stop_settled E: the packing falls, lands and comes to
+    rest; the run ends with the kinetic energy below E N m g d (recomputed from the last
+    snapshot) and the lowest grain on the floor; a restart from a checkpoint taken during the
+    fall stops at the same step with the same grains (the criterion's state is checkpointed).
+    A criterion met at the start is refused."""
+    base = os.path.join(args.workdir, "stop")
+    shutil.rmtree(base, ignore_errors=True)
+    cell = ["-cell_width", "0.005", "-cell_height", "0.008", "-grain_count", "500", "-grain_impact_velocity", "0.3", "-init_cache", "0",
+            "-fluid_model", "none", "-dem_t_final", "1", "-out_interval", "0.01"]
+    D, k = 5.0, 100
+    p = run(args, 2, cell + ["-out_dir", f"{base}/floor", "-stop_floor_distance", str(D), "-stop_every", str(k)])
+    assert "grit: stop: the lowest grain" in p.stdout, p.stdout[-3000:]
+    y0, _ = lowest_bottom(snaps(f"{base}/floor")[0])
+    y1, a = lowest_bottom(snaps(f"{base}/floor")[-1])
+    dm, t, g = a["grain_diameter"], a["time"], 9.81
+    dt = a["time_step"]
+    lo = D * dm - g * t * k * dt * 1.01
+    print(f"stop: floor distance {D} d: fell from {y0 / dm:.2f} d, stopped at t = {t:.5f} s with the lowest grain {y1 / dm:.3f} d up (window [{lo / dm:.3f}, {D}] d); "
+          f"free fall predicts t = {np.sqrt(2 * (y0 - D * dm) / g):.5f} s")
+    assert lo < y1 <= D * dm, (y1 / dm, lo / dm)
+    E = 1e-3
+    ck = ["-stop_settled", str(E), "-checkpoint_every", "60000", "-checkpoint_keep", "5"]
+    p = run(args, 2, cell + ck + ["-out_dir", f"{base}/settled"])
+    assert "grit: stop: the grains have come to rest" in p.stdout, p.stdout[-3000:]
+    last = snaps(f"{base}/settled")[-1]
+    d, a = load(last)
+    m = np.pi * d["radius"].ravel() ** 2 * a["plate_gap"]  # the ratio below does not depend on the density
+    ke = 0.5 * np.sum(m * np.sum(d["velocity"] ** 2, axis=1))
+    unit = len(m) * np.pi * 0.25 * a["grain_diameter"] ** 2 * a["plate_gap"] * g * a["grain_diameter"]
+    yb, _ = lowest_bottom(last)
+    print(f"stop: settled at t = {a['time']:.4f} s, kinetic energy {ke / unit:.2e} N m g d (threshold {E}), lowest grain {yb / dm:.3f} d up")
+    assert ke / unit < E and yb < 0.1 * dm, (ke / unit, yb / dm)
+    cks = sorted(glob.glob(f"{base}/settled/checkpoints/ckpt_*.h5"))
+    assert cks, "no checkpoint"
+    q = run(args, 2, cell + ck + ["-out_dir", f"{base}/settled", "-grit_restart", cks[0]])
+    step = lambda out: [l for l in out.splitlines() if l.startswith("grit: stop:")][-1]
+    assert step(q.stdout) == step(p.stdout), (step(q.stdout), step(p.stdout))
+    d2 = snap_diff(last, snaps(f"{base}/settled")[-1])
+    assert all(v == 0 for v in d2.values()), d2
+    print(f"stop: restarted from {os.path.basename(cks[0])}: the same stop ({step(q.stdout)[12:]}), final snapshot bit-identical")
+    r = run(args, 1, cell + ["-init_flip", "0", "-out_dir", f"{base}/atonce", "-stop_floor_distance", str(D)], expect_ok=False)
+    assert r.returncode != 0 and "-stop_floor_distance" in r.stdout and "at once" in r.stdout, r.stdout[-2000:]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions", "fluid_parallel", "compressible", "scenes", "cache",
                                      "restart", "restart_compressible", "crash", "signals", "guards", "diskfull",
-                                     "ownership", "damage", "largegrains", "validation"])
+                                     "ownership", "damage", "largegrains", "validation", "stop"])
     ap.add_argument("--grit", required=True)
     ap.add_argument("--mpiexec", default="mpiexec")
     ap.add_argument("--workdir", default="test-work")

@@ -555,7 +555,7 @@ PetscErrorCode GritFluidStateModule(GritFluid fl, GritStateModule *m)
  * (docs/reliability.md); before the grid is made */
 PetscErrorCode GritFluidMemoryEstimate(GritFluid fl, PetscInt Mx, PetscInt My, PetscMPIInt size, PetscLogDouble *bytes, char *text, size_t len)
 {
-  const PetscReal per = fl->K_T < PETSC_INFINITY ? 1300.0 : 900.0, nodes = (PetscReal)Mx * (PetscReal)My; /* measured: 1110 and 800 */
+  const PetscReal per = fl->K_T < PETSC_INFINITY ? 1700.0 : 1500.0, nodes = (PetscReal)Mx * (PetscReal)My; /* measured: 1480 and 1330 (with the implicit coupling's 9-point matrix; 820 explicit only) */
   PetscFunctionBeginUser;
   *bytes = fl->model == 1 ? per * nodes / size : 0;
   if (text && len) {

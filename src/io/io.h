@@ -34,6 +34,7 @@ typedef struct {
   PetscReal *times;
   PetscInt   timescap;
   PetscBool  enabled;
+  PetscBool  force; /* the next GritOutputMaybeWrite writes, due or not */
   PetscInt   test_fail_at; /* hidden test option: the write of snapshot number K fails */
   PetscBool  overwrite;    /* -out_overwrite: replace another run's output */
   GritRunStamp      stamp; /* the run the snapshots belong to */
@@ -46,6 +47,7 @@ PetscErrorCode GritOutputSetFromOptions(GritOutput *, MPI_Comm);
 /* the interval at least a step; the directory writable with room for a snapshot (dry: created by nobody) */
 PetscErrorCode GritOutputPrepare(GritOutput *, GritDem *, GritFluid, PetscReal t_final, PetscInt max_steps, PetscBool dry);
 PetscErrorCode GritOutputMaybeWrite(GritOutput *, GritDem *, GritFluid);                                    /* a snapshot when due, and the XDMF index */
+PetscErrorCode GritOutputWriteNow(GritOutput *, GritDem *, GritFluid);                                      /* a snapshot now, unless this step's is written */
 PetscErrorCode GritOutputStateModule(GritOutput *, GritStateModule *);                                       /* checkpoint: counters and times */
 PetscErrorCode GritOutputDestroy(GritOutput *);
 /* one snapshot at path (through path.tmp); fl may be NULL (no fields); the run's stamp and a

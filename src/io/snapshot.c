@@ -209,13 +209,23 @@ static PetscErrorCode WriteXdmf(GritOutput *out, GritDem *dem, GritFluid fl)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode GritOutputWriteNow(GritOutput *out, GritDem *dem, GritFluid fl)
+{
+  PetscFunctionBeginUser;
+  if (out->count > 0 && out->times[out->count - 1] >= dem->t - 0.5 * dem->dt) PetscFunctionReturn(PETSC_SUCCESS);
+  out->force = PETSC_TRUE;
+  PetscCall(GritOutputMaybeWrite(out, dem, fl));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritOutputMaybeWrite(GritOutput *out, GritDem *dem, GritFluid fl)
 {
   PetscBool due;
   char      path[PETSC_MAX_PATH_LEN];
   PetscFunctionBeginUser;
   if (!out->enabled) PetscFunctionReturn(PETSC_SUCCESS);
-  due = (PetscBool)((out->every > 0 && dem->step % out->every == 0) || (out->interval > 0 && dem->t >= out->next_t - 0.5 * dem->dt));
+  due = (PetscBool)(out->force || (out->every > 0 && dem->step % out->every == 0) || (out->interval > 0 && dem->t >= out->next_t - 0.5 * dem->dt));
+  out->force = PETSC_FALSE;
   if (!due) PetscFunctionReturn(PETSC_SUCCESS);
   if (out->interval > 0)
     while (out->next_t <= dem->t + 0.5 * dem->dt) out->next_t += out->interval;

@@ -4,7 +4,7 @@
 #include <stddef.h>
 #include <string.h>
 
-extern const GritOptionTable GritInitOptions, GritGuardOptions, GritPressureOptions, GritCompressOptions;
+extern const GritOptionTable GritInitOptions, GritGuardOptions, GritStopOptions, GritPressureOptions, GritCompressOptions;
 
 #define R(m) offsetof(GritRunOptions, m)
 static const GritOption RunOpts[] = {
@@ -20,7 +20,7 @@ const GritOptionTable GritRunOptionTable = {"grit_", "Run", RunOpts, GRIT_NOPTS(
 
 /* every table, in the order of -help and docs/options.md */
 static const GritOptionTable *const Tables[] = {&GritCellOptions, &GritGrainOptions, &GritFluidOptions, &GritDemOptions, &GritPlateOptions, &GritGridOptions, &GritPressureOptions, &GritCompressOptions,
-                                                &GritInitOptions, &GritOutputOptions, &GritCheckpointOptions, &GritGuardOptions, &GritRunOptionTable};
+                                                &GritInitOptions, &GritOutputOptions, &GritCheckpointOptions, &GritGuardOptions, &GritStopOptions, &GritRunOptionTable};
 #define NTABLES ((PetscInt)(sizeof(Tables) / sizeof(Tables[0])))
 
 /* solver prefixes: PETSc reads their KSP/SNES/TS options lazily (some only in a solve) */

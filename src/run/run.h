@@ -53,6 +53,15 @@ typedef struct {
 } GritMonitor;
 
 /* ------------------------------------------------------------------ */
+/* Stop criteria (-stop_; stop.c) */
+typedef struct {
+  PetscReal floor_d;    /* mean diameters; < 0: off */
+  PetscReal settled_ke; /* N m g d; 0: off */
+  PetscInt  every;      /* steps */
+  PetscBool armed;      /* the kinetic energy has been above 10 settled_ke (checkpointed) */
+} GritStop;
+
+/* ------------------------------------------------------------------ */
 /* Guards (-guard_) */
 typedef enum { GRIT_GUARD_NONE, GRIT_GUARD_NAN_GRAIN, GRIT_GUARD_OUTSIDE, GRIT_GUARD_OVERLAP, GRIT_GUARD_NAN_FIELD, GRIT_GUARD_COUNT, GRIT_GUARD_SOLVER, GRIT_GUARD_ERROR } GritGuardCause;
 typedef struct {
@@ -75,6 +84,7 @@ struct _n_GritSim {
   GritMonitor    mon;
   GritCheckpoint ck;
   GritGuard      guard;
+  GritStop       stop;
   PetscBool      restarted;
   char           restart_path[PETSC_MAX_PATH_LEN]; /* the checkpoint -grit_restart resolved to (verified) */
   PetscInt       exit_code;            /* 128 + signal number after a signal stop, else 0 */
@@ -104,6 +114,11 @@ PetscErrorCode GritInitSetFromOptions(GritInit *, MPI_Comm);
 PetscErrorCode GritInitCheck(GritSim, PetscBool dry); /* before compute: the lattice fits, settling can settle, cache dir, init file */
 PetscErrorCode GritInitApply(GritSim);
 PetscErrorCode GritInitStateModule(GritInit *, GritStateModule *); /* checkpoint: the initial state's parameters in the fingerprint */
+
+PetscErrorCode GritStopSetFromOptions(GritStop *, MPI_Comm);
+PetscErrorCode GritStopCheckStart(GritStop *, GritDem *);            /* a fresh run: no criterion met at the start */
+PetscErrorCode GritStopCheck(GritStop *, GritDem *, PetscBool *stop); /* every -stop_every steps */
+PetscErrorCode GritStopStateModule(GritStop *, GritStateModule *);
 
 PetscErrorCode GritMonitorStep(GritSim, PetscBool force);
 PetscErrorCode GritMonitorSettle(GritSim, PetscReal ke, PetscReal ke0, PetscReal tmin);

@@ -42,6 +42,7 @@ PetscErrorCode GritSimSetFromOptions(GritSim sim)
   PetscCall(GritOutputSetFromOptions(&sim->out, sim->comm));
   PetscCall(GritCheckpointSetFromOptions(&sim->ck, sim->comm, sim->out.dir));
   PetscCall(GritGuardSetFromOptions(&sim->guard, sim->comm));
+  PetscCall(GritStopSetFromOptions(&sim->stop, sim->comm));
   PetscCall(GritRunSetFromOptions(&sim->run, sim->comm));
   PetscCall(GritRunCheckDeclared(sim->comm)); /* every table is read: a name under grit's prefixes they do not declare is a typo */
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -66,6 +67,8 @@ PetscErrorCode GritSimSetUpModules(GritSim sim)
   PetscCall(GritOutputStateModule(&sim->out, &m));
   PetscCall(GritCheckpointRegister(&sim->ck, &m));
   PetscCall(GritInitStateModule(&sim->init, &m));
+  PetscCall(GritCheckpointRegister(&sim->ck, &m));
+  PetscCall(GritStopStateModule(&sim->stop, &m));
   PetscCall(GritCheckpointRegister(&sim->ck, &m));
   {
     PetscBool exact;
@@ -284,9 +287,10 @@ static PetscErrorCode Output(GritSim sim)
 PetscErrorCode GritSimRun(GritSim sim)
 {
   GritDem  *dem = &sim->dem;
-  PetscBool stop = PETSC_FALSE;
+  PetscBool stop = PETSC_FALSE, done = PETSC_FALSE;
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(sim->stage_run));
+  if (!sim->restarted) PetscCall(GritStopCheckStart(&sim->stop, dem));
   PetscCall(PetscTime(&sim->mon.wall0));
   sim->mon.step0 = dem->step;
   sim->mon.wlast = 0;
@@ -298,7 +302,7 @@ PetscErrorCode GritSimRun(GritSim sim)
   PetscCall(GritMonitorStep(sim, PETSC_TRUE));
   sim->mon.wallw = sim->mon.wall0;
   GritCheckpointArmSignals(); /* a signal now gets a checkpoint */
-  while (!stop && dem->t < dem->t_final - 0.5 * dem->dt && (dem->max_steps < 0 || dem->step < dem->max_steps)) {
+  while (!stop && !done && dem->t < dem->t_final - 0.5 * dem->dt && (dem->max_steps < 0 || dem->step < dem->max_steps)) {
     if (dem->step - sim->mon.step0 == sim->run.timing_warmup && sim->run.timing_warmup > 0) {
       PetscCallMPI(MPI_Barrier(sim->comm));
       PetscCall(PetscTime(&sim->mon.wallw));
@@ -307,6 +311,12 @@ PetscErrorCode GritSimRun(GritSim sim)
     PetscCall(Output(sim));
     PetscCall(GritMonitorStep(sim, PETSC_FALSE));
     PetscCall(Checkpoints(sim, &stop));
+    PetscCall(GritStopCheck(&sim->stop, dem, &done));
+  }
+  if (done) { /* a run that ends on a criterion ends with a snapshot of that state */
+    PetscCall(PetscLogStagePush(sim->stage_io));
+    PetscCall(GritOutputWriteNow(&sim->out, dem, sim->fl));
+    PetscCall(PetscLogStagePop());
   }
   if (sim->ck.at_end && !sim->exit_code) PetscCall(GritCheckpointWrite(&sim->ck, dem->t, dem->step, "end of run"));
   if (dem->step != sim->mon.slast) PetscCall(GritMonitorStep(sim, PETSC_TRUE)); /* the last line, unless just printed */
