@@ -54,5 +54,8 @@ add_test(NAME paraview_snapshot COMMAND ${CMAKE_COMMAND} -E env GRIT_EXE=$<TARGE
          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(paraview_snapshot PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED .*pvbatch/Xvfb not found")
 
+# the thesis campaign's driver (runs/thesis/run.sh): every run valid, one tiny run logged and marked done
+add_test(NAME thesis_driver COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/thesis_driver.sh $<TARGET_FILE:grit> ${CMAKE_CURRENT_BINARY_DIR}/work/thesis_driver)
+
 get_property(grit_tests DIRECTORY PROPERTY TESTS)
 set_tests_properties(${grit_tests} PROPERTIES ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1" TIMEOUT 600)

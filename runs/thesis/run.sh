@@ -1,0 +1,156 @@
+#!/usr/bin/env bash
+# The thesis' simulation chapters (Niebling 2009, figs 5.1, 5.2, 6.1-6.5): one driver for every run.
+#
+#   runs/thesis/run.sh list                 the runs, their scene, variant and stop criterion
+#   runs/thesis/run.sh run NAME             run (or resume) one run; NAME from the list
+#   runs/thesis/run.sh all [strip|full]     every run of a variant (default: strip), in the list's order
+#   runs/thesis/run.sh figures              gritpy's thesis figures of every finished run
+#   runs/thesis/run.sh status               the log: wall time, steps, simulated time, how each run ended
+#   runs/thesis/run.sh check                every run's options validated (-grit_check), nothing computed
+#
+# Variants. "full": the thesis' cell, 5 x 8 cm, 180 000 grains (runs/*.opts, runs/sweep/*.opts).
+# "strip": the thesis-height strip, 1.25 cm wide, 45 000 grains: the same height, gap below the
+# packing, layer weight per width and bulk modulus (no rescaling of K is needed, unlike cells of
+# smaller height), a quarter of the work. Which variant a figure came from is in docs/thesis.md.
+#
+# Every run ends at an event (-stop_settled: the grains have fallen and come to rest), with
+# -dem_t_final as its upper bound; checkpoints every CKPT_MIN minutes (default 30) make it
+# resumable: "run NAME" again continues from the newest intact checkpoint. Each start and end
+# is logged in OUT/runs.tsv (OUT = out/thesis by default) with its wall time.
+#
+# Environment: NP (ranks, default 2), OUT, CKPT_MIN, GRIT (default build/grit), EXTRA (more options
+# for every run, e.g. the speed-ups of docs/performance.md).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+NP=${NP:-2}
+OUT=${OUT:-out/thesis}
+CKPT_MIN=${CKPT_MIN:-30}
+GRIT=${GRIT:-build/grit}
+EXTRA=${EXTRA:-}
+PY=/usr/bin/python3
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
+
+# name | scene | upper bound of the simulated time (s) | what the thesis shows
+RUNS=(
+  "air|runs/air.opts|1.0|fig. 5.1 (air, fingers and bubbles), 5.2 (cusps), 6.1"
+  "glycerol|runs/glycerol.opts|60|fig. 5.1 (water/glycerol, thin dispersing fingers), 5.2 (mixing), 6.1"
+  "bulk-1kPa|runs/sweep/bulk-1kPa.opts|1.0|fig. 6.2, 6.4: bubbles in the packing at 1 kPa"
+  "bulk-100kPa|runs/sweep/bulk-100kPa.opts|1.0|fig. 6.2, 6.4"
+  "bulk-inf|runs/sweep/bulk-inf.opts|1.0|fig. 6.2, 6.4"
+  "visc-0.0182|runs/sweep/viscosity-0.0182.opts|1.0|fig. 6.3, 6.4, 6.5 (b = 1.0)"
+  "visc-0.073|runs/sweep/viscosity-0.073.opts|1.5|fig. 6.3, 6.4, 6.5 (b = 1.0)"
+  "visc-0.128|runs/sweep/viscosity-0.128.opts|2.5|fig. 6.3, 6.4, 6.5 (b 0.5 -> 1.5)"
+  "visc-0.678|runs/sweep/viscosity-0.678.opts|10|fig. 6.3, 6.4, 6.5 (b 0.5 -> 1.5)"
+  "visc-4.418|runs/sweep/viscosity-4.418.opts|60|fig. 6.3, 6.4, 6.5 (b 0.5 -> 1.5)"
+)
+STRIP=(-cell_width 0.0125 -grain_count 45000)
+STOP=(-stop_settled 1e-3 -stop_every 1000)
+
+field() { echo "$1" | cut -d'|' -f"$2"; }
+
+lookup() { # NAME[-strip] -> the RUNS entry and the variant
+  local base=${1%-strip} r
+  for r in "${RUNS[@]}"; do
+    if [ "$(field "$r" 1)" = "$base" ]; then echo "$r"; return 0; fi
+  done
+  echo "runs/thesis/run.sh: no run named '$1' (see: runs/thesis/run.sh list)" >&2
+  return 1
+}
+
+list() {
+  printf "%-20s %-36s %-6s %-10s %s\n" NAME SCENE GRAINS "T_MAX (s)" "THESIS"
+  local r n
+  for r in "${RUNS[@]}"; do
+    n=$(field "$r" 1)
+    printf "%-20s %-36s %-6s %-10s %s\n" "$n-strip" "$(field "$r" 2) + strip" 45000 "$(field "$r" 3)" "$(field "$r" 4)"
+    printf "%-20s %-36s %-6s %-10s %s\n" "$n" "$(field "$r" 2)" 180000 "$(field "$r" 3)" "$(field "$r" 4)"
+  done
+  echo "every run stops when its grains have fallen and come to rest (-stop_settled 1e-3), at T_MAX at the latest"
+}
+
+log() { # name event wall steps t status
+  mkdir -p "$OUT"
+  [ -f "$OUT/runs.tsv" ] || printf "name\tevent\tdate\twall_s\tsteps\tt_s\tstatus\n" > "$OUT/runs.tsv"
+  printf "%s\t%s\t%s\t%s\t%s\t%s\t%s\n" "$1" "$2" "$(date -u +%FT%TZ)" "$3" "$4" "$5" "$6" >> "$OUT/runs.tsv"
+}
+
+options_of() { # NAME -> the options of its run (in ARGS)
+  local r scene tmax
+  r=$(lookup "$1")
+  scene=$(field "$r" 2)
+  tmax=$(field "$r" 3)
+  ARGS=(-options_file "$scene" -out_dir "$OUT/$1" -dem_t_final "$tmax" "${STOP[@]}" -checkpoint_minutes "$CKPT_MIN" -init_cache_dir "$OUT/cache")
+  if [ "$1" != "${1%-strip}" ]; then ARGS+=("${STRIP[@]}"); fi
+}
+
+check() {
+  local r n v bad=0
+  for r in "${RUNS[@]}"; do
+    for v in "" -strip; do
+      n="$(field "$r" 1)$v"
+      options_of "$n"
+      if "$GRIT" "${ARGS[@]}" -grit_check > "/tmp/grit-thesis-check-$$.log" 2>&1 && grep -q "the scene is valid" "/tmp/grit-thesis-check-$$.log"; then
+        echo "runs/thesis: $n valid"
+      else
+        echo "runs/thesis: $n INVALID:"; tail -20 "/tmp/grit-thesis-check-$$.log"; bad=1
+      fi
+    done
+  done
+  rm -f "/tmp/grit-thesis-check-$$.log"
+  return $bad
+}
+
+run_one() {
+  local name=$1 dir args=() t0 t1 rc=0 last steps t
+  options_of "$name"
+  args=("${ARGS[@]}")
+  dir="$OUT/$name"
+  if [ -d "$dir/checkpoints" ] && ls "$dir"/checkpoints/ckpt_*.h5 > /dev/null 2>&1; then
+    args+=(-grit_restart "$dir/checkpoints")
+    echo "runs/thesis: resuming $name from $dir/checkpoints"
+  elif [ -f "$dir/done" ]; then
+    echo "runs/thesis: $name is done ($dir/done); remove $dir to run it again"
+    return 0
+  elif [ -d "$dir" ]; then
+    args+=(-out_overwrite) # a run that never reached its first checkpoint starts again
+  fi
+  # shellcheck disable=SC2206
+  args+=($EXTRA)
+  log "$name" start 0 - - "mpirun -n $NP $GRIT ${args[*]}"
+  t0=$(date +%s)
+  mpirun -n "$NP" "$GRIT" "${args[@]}" -grit_monitor 2>&1 | tee -a "$OUT/$name.log" || rc=$?
+  t1=$(date +%s)
+  last=$(grep "grit: done:" "$OUT/$name.log" | tail -1 || true)
+  steps=$(echo "$last" | sed -n 's/.*done: \([0-9]*\) steps.*/\1/p')
+  t=$(echo "$last" | sed -n 's/.* t = \([^ ]*\) s;.*/\1/p')
+  if [ $rc -eq 0 ] && [ -n "$last" ]; then
+    if grep -q "grit: stop:" "$OUT/$name.log"; then log "$name" end $((t1 - t0)) "$steps" "$t" settled; else log "$name" end $((t1 - t0)) "$steps" "$t" "reached T_MAX"; fi
+    date -u +%FT%TZ > "$dir/done"
+  else
+    log "$name" end $((t1 - t0)) "${steps:--}" "${t:--}" "stopped (exit $rc): run it again to resume"
+    return $rc
+  fi
+}
+
+figures() {
+  local runs=() d
+  for d in "$OUT"/*/; do [ -f "$d/done" ] && runs+=("${d%/}"); done
+  [ ${#runs[@]} -gt 0 ] || { echo "runs/thesis: no finished run in $OUT"; return 1; }
+  PYTHONPATH=python $PY -m gritpy figures "${runs[@]}" -o "$OUT/figures"
+}
+
+case "${1:-list}" in
+  list) list ;;
+  run) [ $# -ge 2 ] || { echo "usage: runs/thesis/run.sh run NAME" >&2; exit 2; }; run_one "$2" ;;
+  all)
+    v=${2:-strip}
+    for r in "${RUNS[@]}"; do
+      n=$(field "$r" 1)
+      [ "$v" = strip ] && n="$n-strip"
+      run_one "$n"
+    done ;;
+  figures) figures ;;
+  check) check ;;
+  status) column -t -s $'\t' "$OUT/runs.tsv" 2>/dev/null || echo "no runs logged in $OUT" ;;
+  *) sed -n '2,8p' "$0"; exit 2 ;;
+esac

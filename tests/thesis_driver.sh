@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# runs/thesis/run.sh (ctest thesis_driver): every run's options are valid (check); one run, shrunk
+# to a tiny cell through EXTRA, goes through run -> log -> done, and a second "run" of it does
+# nothing; status lists it.
+set -euo pipefail
+GRIT=$1
+WORK=$2
+TOP=$(cd "$(dirname "$0")/.." && pwd)
+rm -rf "$WORK" && mkdir -p "$WORK"
+export GRIT OUT="$WORK/out" NP=2
+"$TOP/runs/thesis/run.sh" check | tee "$WORK/check.log"
+test "$(grep -c ' valid$' "$WORK/check.log")" -eq 20
+EXTRA="-cell_width 0.004 -cell_height 0.006 -grain_count 300 -init_settle_time 0.02 -dem_t_final 0.002 -out_interval 0.001" \
+  "$TOP/runs/thesis/run.sh" run visc-0.0182-strip > "$WORK/run.log"
+grep -q "grit: done:" "$WORK/run.log"
+test -f "$OUT/visc-0.0182-strip/done"
+ls "$OUT"/visc-0.0182-strip/snap_*.h5 > /dev/null
+grep -P "^visc-0.0182-strip\tend\t.*\treached T_MAX$" "$OUT/runs.tsv"
+"$TOP/runs/thesis/run.sh" run visc-0.0182-strip | grep -q "is done"
+"$TOP/runs/thesis/run.sh" status | grep -q "visc-0.0182-strip"
+echo "thesis_driver: PASSED"
