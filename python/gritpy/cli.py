@@ -248,6 +248,10 @@ COUNT_HELP = ("N (absolute), P%% (of the cell's grains), Llayers (thesis particl
               "per 5 cm of width) or auto (default: the thesis' {} of 180 000 grains, scaled to the cell)")
 
 
+FRAME_HELP = ("frames of eq. 6.2: camera (default: the thesis' 1 ms, 1000 fps; every frame, with a note, when "
+              "the output is coarser), glycerol (20 ms, 50 fps), all (every frame) or an interval [s]")
+
+
 def _add_count_args(p, n=True, m=True):
     if n:
         p.add_argument("--n", default="auto", help="grains for the excess path length: " + COUNT_HELP.format("8000"))
@@ -286,8 +290,7 @@ def _add_thesis_parsers(sub):
     p.add_argument("directory")
     _add_count_args(p)
     _add_pair_args(p)
-    p.add_argument("--frame-interval", type=float, help="sum eq. 6.2 over frames this far apart [s] "
-                                                        "(default every frame)")
+    p.add_argument("--frame-interval", default="camera", help=FRAME_HELP)
     p.add_argument("--every", type=int, default=1, help="use every k-th snapshot (default 1)")
     p.add_argument("--json", help="write the results to this file")
 
@@ -349,7 +352,7 @@ def _add_thesis_parsers(sub):
     p.add_argument("-o", "--output", required=True, help="output picture (.png)")
     p.add_argument("--labels", nargs="+")
     _add_count_args(p, m=False)
-    p.add_argument("--frame-interval", type=float, help="frame interval [s] of the main panel (default every frame)")
+    p.add_argument("--frame-interval", default="camera", help=FRAME_HELP + " (main panel)")
     p.add_argument("--intervals", type=float, nargs="+",
                    help="intervals [s] of the interval panel (default: every frame, 1 ms, 20 ms, 2/5/10 x output)")
     p.add_argument("--every", type=int, default=1, help="read every k-th snapshot")
@@ -390,7 +393,7 @@ def _add_thesis_parsers(sub):
                    help="velocity bin size in mean diameters (default 2.5)")
     p.add_argument("--source", choices=("grains", "grid", "civ"), default="grains",
                    help="velocity field of the autocorrelation (default grains)")
-    p.add_argument("--frame-interval", type=float, help="frame interval [s] of eq. 6.2 (default every frame)")
+    p.add_argument("--frame-interval", default="camera", help=FRAME_HELP)
     p.add_argument("--every", type=int, default=1, help="use every k-th snapshot for the mixing measures")
 
 
@@ -644,11 +647,14 @@ def _cmd_mixing(a):
     print(cn.describe("excess path"), file=sys.stderr)
     ser = _mixing_series(a.directory, cn.count, a.every)
     ex = excess_path_length(ser.times, ser.position, n=cn.count, radius=ser.radius, frame_interval=a.frame_interval)
+    if ex["interval_note"]:
+        _warn([ex["interval_note"]], "note")
     pa = pair_analysis(a.directory, m=a.m, kind=a.kind, fit_tmin=a.fit_tmin, fit_tmax=a.fit_tmax,
                        origin=_origin(a.origin), every=a.every, bootstrap=0)
     print(pa["count_text"], file=sys.stderr)
     out = dict(directory=a.directory, frames=int(ser.n_frames), n_total=first.n, n_lowest=int(ex["grains"].size),
-               n_count=cn.as_dict(), frame_interval=ex["interval"], excess_frames=int(ex["frames"].size),
+               n_count=cn.as_dict(), frame_interval=ex["interval"], frame_interval_note=ex["interval_note"],
+               excess_frames=int(ex["frames"].size),
                final_time=float(ex["t"][-1]), final_drop_m=float(ex["drop"][-1]),
                final_excess_m=float(ex["excess"][-1]))
     out.update(pairs=_strip_arrays(pa), kind=pa["kind"], fit=pa["fits"][pa["kind"]])
@@ -736,6 +742,8 @@ def _cmd_excess(a):
                         intervals=a.intervals, every=a.every)
     for run in r["runs"]:
         print(run["count_text"])
+        if run["interval_note"]:
+            print(f"note: {run['interval_note']}")
         print(f"{run['label']}: every {run['interval'] * 1e3:.3g} ms, drop {run['final_drop'] * 1e3:.4g} mm, "
               f"excess {run['final_excess'] * 1e3:.4g} mm")
         for s in run.get("interval_study", []):
@@ -813,6 +821,9 @@ def _cmd_figures(a):
                      kind=a.kind, source=a.source, frame_interval=a.frame_interval, origin=_origin(a.origin))
     for ex, pr in zip(s["excess"]["runs"], s["pairs"]["runs"]):
         print(ex["count_text"])
+        if ex["interval_note"]:
+            print(f"note: {ex['interval_note']}")
+        print(f"  eq. 6.2 over frames every {ex['interval'] * 1e3:.3g} ms")
         print(f"{pr['run']}")
         _print_pairs(pr)
     for st in s["settled"]["runs"]:

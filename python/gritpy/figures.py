@@ -566,12 +566,13 @@ def default_intervals(times) -> list:
 
 
 def fig_excess_path(run_dirs: Sequence[str], out: str, n=None, labels: Optional[Sequence[str]] = None,
-                    frame_interval: Optional[float] = None, intervals: Optional[Sequence[float]] = None,
+                    frame_interval="camera", intervals: Optional[Sequence[float]] = None,
                     every: int = 1) -> dict:
     """Fig. 6.4: excess path length r against the centre-of-mass drop
     Delta r_c of the N lowest grains (eq. 6.2), one curve per run, with the
-    path summed over frames ``frame_interval`` apart (default every
-    frame).  ``n``: grain count spec (:func:`gritpy.mixing.scaled_count`;
+    path summed over frames ``frame_interval`` apart (default 'camera':
+    the thesis' 1 ms, or every frame with a note when the output is
+    coarser; :func:`gritpy.mixing.resolve_frame_interval`).  ``n``: grain count spec (:func:`gritpy.mixing.scaled_count`;
     default the thesis' 8000 of 180 000).  A second panel shows, for the
     first run, r(Delta r_c) for several frame intervals (``intervals``,
     default :func:`default_intervals`): eq. 6.2 depends on the interval.
@@ -588,8 +589,8 @@ def fig_excess_path(run_dirs: Sequence[str], out: str, n=None, labels: Optional[
                                 frame_interval=frame_interval)
         axes[0].plot(ex["drop"] * 100, ex["excess"] * 100, label=lab)
         info = dict(run=d, label=lab, count=cn.as_dict(), count_text=cn.describe("excess path"),
-                    interval=ex["interval"], frames=int(ex["frames"].size), final_drop=float(ex["drop"][-1]),
-                    final_excess=float(ex["excess"][-1]))
+                    interval=ex["interval"], interval_note=ex["interval_note"], frames=int(ex["frames"].size),
+                    final_drop=float(ex["drop"][-1]), final_excess=float(ex["excess"][-1]))
         if i == 0:
             ivs = default_intervals(ser.times) if intervals is None else list(intervals)
             study = excess_interval_study(ser, cn.count, ivs)
@@ -751,7 +752,7 @@ def make_figures(run_dirs: Sequence[str], outdir: str, n_lowest=None, pairs_m=No
                  fit_tmin: Optional[float] = None, fit_tmax: Optional[float] = None,
                  n_times: int = 5, bin_diameters: float = 2.5, every: int = 1,
                  labels: Optional[Sequence[str]] = None, kind: str = "mean", source: str = "grains",
-                 frame_interval: Optional[float] = None, origin="release") -> dict:
+                 frame_interval="camera", origin="release") -> dict:
     """All the figures for the given runs into ``outdir``: sequence.png,
     settled.png, autocorr_<run>.png, spectra.png, excess_path.png,
     pair_separation.png and figures.json (the numbers).  Counts: specs of

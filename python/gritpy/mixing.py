@@ -9,8 +9,10 @@ proportional to radius^2 in the 2-D model; ``weighted=False`` gives the
 plain mean) and Delta r_c(t) = |r_c(t) - r_c(0)|.  The path length is the
 sum over the frames used, so it depends on the frame interval: a coarse
 interval cuts the corners of wiggly paths.  ``frame_interval`` subsamples
-the frames (:func:`subsample_frames`); :func:`excess_path_vs_interval`
-gives r(Delta r_c) for several intervals.
+the frames (:func:`subsample_frames`); its default, 'camera', is the
+thesis' air camera interval, 1 ms (1000 fps, thesis section 3.1;
+:func:`resolve_frame_interval`, docs/thesis.md section 5);
+:func:`excess_path_vs_interval` gives r(Delta r_c) for several intervals.
 
 Pair separation: among the M lowest grains at t = 0, the pairs closer than
 ``max_sep`` (default 2 mean diameters) at t = 0.  Three readings of the
@@ -55,6 +57,8 @@ __all__ = [
     "CountChoice",
     "scaled_count",
     "lowest",
+    "THESIS_FRAME_INTERVAL",
+    "resolve_frame_interval",
     "subsample_frames",
     "excess_path_length",
     "excess_path_vs_interval",
@@ -104,8 +108,25 @@ class CountChoice:
     requested: str
     total: int
     rule: str  # 'fraction' | 'layers' | 'absolute' | 'capped'
+    #: the thesis' count for this analysis and its cell's grains, for the hint
+    thesis_count: Optional[int] = None
+    thesis_total: int = THESIS_GRAINS
+
+    def hint(self) -> Optional[str]:
+        """For an absolute count on a cell that is not the thesis' size: the
+        thesis' fraction of this cell (what 'auto' gives)."""
+        if self.rule not in ("absolute", "capped") or not self.thesis_count or self.total == self.thesis_total:
+            return None
+        same = max(2, min(self.total, int(round(self.thesis_count / self.thesis_total * self.total))))
+        return (f"the thesis' {self.thesis_count} are {100.0 * self.thesis_count / self.thesis_total:.3g} % of "
+                f"its {self.thesis_total} grains; the same fraction of this cell is {same} (the default, auto)")
 
     def describe(self, what: str) -> str:
+        text = self._describe(what)
+        h = self.hint()
+        return text if h is None else f"{text}; {h}"
+
+    def _describe(self, what: str) -> str:
         pct = 100.0 * self.count / self.total if self.total else 0.0
         if self.rule == "fraction":
             return f"{what}: {self.count} of {self.total} grains ({pct:.3g} %, {self.requested})"
@@ -181,8 +202,8 @@ def scaled_count(spec: Union[None, int, float, str], total: int, thesis_count: i
     if n < 2:
         raise ValueError(f"bad grain count {spec!r}: need at least 2 grains")
     if n > total:
-        return CountChoice(total, str(n), total, "capped")
-    return CountChoice(n, str(n), total, "absolute")
+        return CountChoice(total, str(n), total, "capped", thesis_count, thesis_total)
+    return CountChoice(n, str(n), total, "absolute", thesis_count, thesis_total)
 
 
 def lowest(position0: np.ndarray, n: int) -> np.ndarray:
@@ -203,6 +224,54 @@ def _times_positions(series_or_times, positions=None):
 # --------------------------------------------------------------------------
 # excess path length, eq. 6.2
 # --------------------------------------------------------------------------
+#: frame interval of eq. 6.2 by default [s]: the thesis' camera took 1000 fps
+#: in air (50 fps in water/glycerol, section 3.1); the simulated sweep of
+#: fig. 6.4 is the air system with the viscosity raised, and one interval
+#: for all its curves keeps them comparable (docs/thesis.md section 5)
+THESIS_FRAME_INTERVAL = 1e-3
+#: the camera's other rate, for water/glycerol experiments
+THESIS_FRAME_INTERVAL_GLYCEROL = 20e-3
+
+
+def resolve_frame_interval(spec, times):
+    """The frame interval [s] that eq. 6.2 uses for these frame ``times``,
+    and a note for the user (or None).
+
+    ``spec``: 'camera' -> THESIS_FRAME_INTERVAL (1 ms); 'glycerol' ->
+    20 ms; None, 'all', 'every' or 0 -> every frame (returned as None); a
+    number [s] -> that interval.  When the output
+    is coarser than the camera interval the camera cannot be imitated:
+    every frame is used and the note says so (the excess path is then an
+    underestimate, by 6 % at 5 ms on grit's air-viscosity run, docs/thesis.md
+    section 5).  An explicit interval finer than the output stays an error
+    (:func:`subsample_frames`)."""
+    t = np.asarray(times, dtype=np.float64)
+    key = spec.strip().lower() if isinstance(spec, str) else None
+    if spec is None or key in ("all", "every", "none"):
+        return None, None
+    if key not in ("camera", "glycerol"):
+        try:
+            value = float(spec)
+        except ValueError:
+            raise ValueError(f"bad frame interval {spec!r}: expected camera, glycerol, all or seconds") from None
+        return (value, None) if value > 0 else (None, None)
+    want = THESIS_FRAME_INTERVAL if key == "camera" else THESIS_FRAME_INTERVAL_GLYCEROL
+    name = "the thesis' camera interval" if key == "camera" else "the thesis' water/glycerol camera interval"
+    if t.size < 2:
+        return None, None
+    dt_out = float(np.median(np.diff(t)))
+    if dt_out > want * (1 + 1e-6):
+        return None, (f"output every {dt_out * 1e3:.3g} ms is coarser than {name} ({want * 1e3:.3g} ms): "
+                      f"eq. 6.2 sums every frame, which shortens wiggly paths (write snapshots at least "
+                      f"every {want * 1e3:.3g} ms with -out_interval)")
+    k = want / dt_out
+    note = None
+    if abs(k - round(k)) > 1e-3:
+        note = (f"{name} ({want * 1e3:.3g} ms) is not a multiple of the output interval "
+                f"({dt_out * 1e3:.3g} ms): the nearest frames are used")
+    return want, note
+
+
 def subsample_frames(times, interval: Optional[float]) -> np.ndarray:
     """Indices of the frames spaced by ``interval`` [s]: the first frame,
     then for k = 1, 2, ... the frame nearest to t_0 + k interval (each
@@ -227,19 +296,23 @@ def subsample_frames(times, interval: Optional[float]) -> np.ndarray:
 
 
 def excess_path_length(series, positions=None, n: int = 8000, radius=None, weighted: bool = True,
-                       frame_interval: Optional[float] = None):
+                       frame_interval: Union[None, float, str] = "camera"):
     """Eq. 6.2.
 
     ``series``: a :class:`gritpy.io.Series` (or times (T,) with
-    ``positions`` (T, N, 2)).  ``frame_interval`` [s]: sum the path over
-    frames this far apart (:func:`subsample_frames`; default all frames).
+    ``positions`` (T, N, 2)).  ``frame_interval``: sum the path over
+    frames this far apart [s] (:func:`subsample_frames`); 'camera'
+    (default): the thesis' 1 ms, or every frame when the output is
+    coarser; None, 0 or 'all': every frame (:func:`resolve_frame_interval`).
     Returns dict with t, excess r(t), path (mean path length), drop
     (|r_c(t) - r_c(0)|), com (T', 2), frames (indices used), the grain
-    indices used and the interval.
+    indices used, the interval (the median spacing of the frames used) and
+    interval_note (why the interval differs from the one asked for, or None).
     """
     t, pos = _times_positions(series, positions)
     if radius is None and isinstance(series, Series):
         radius = series.radius
+    frame_interval, note = resolve_frame_interval(frame_interval, t)
     frames = subsample_frames(t, frame_interval)
     t = t[frames]
     sel = lowest(pos[0], n)
@@ -254,7 +327,7 @@ def excess_path_length(series, positions=None, n: int = 8000, radius=None, weigh
     drop = np.linalg.norm(com - com[0], axis=1)
     interval = float(np.median(np.diff(t))) if t.size > 1 else float("nan")
     return dict(t=t, excess=path - drop, path=path, drop=drop, com=com, grains=sel, frames=frames,
-                interval=interval)
+                interval=interval, interval_note=note)
 
 
 def excess_path_vs_interval(series, intervals: Sequence[float], positions=None, n: int = 8000,

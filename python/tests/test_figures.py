@@ -252,3 +252,51 @@ def test_exponent_over_seeds(tmp_path):
     res = _cli("exponent", *dirs[:3], "--kind", "vector", "--m", "1200", "--fit-tmin", "1e-3")
     assert res.returncode == 0, res.stderr
     assert "mu = 1.82e-05: b = " in res.stdout and "over 3 runs" in res.stdout
+
+
+def test_cli_figures_says_which_counts_it_used(runs, tmp_path):
+    """Issue 16.4: `figures --n 8000 --m 600` on a cell smaller than the
+    thesis' says that 8000 is capped to the cell, that 600 is an absolute
+    count, and what the thesis' fractions give instead; `figures` also says
+    which frames eq. 6.2 summed (the run writes every 2 ms, coarser than
+    the 1 ms camera)."""
+    run = runs / "fingers"
+    n_total = read_snapshot(str(run / "snap_00000.h5"), velocity=False).n
+    assert 600 < n_total < 8000
+    r = _cli("figures", run, "-o", tmp_path / "f", "--n", "8000", "--m", "600", "--times", "2")
+    assert r.returncode == 0, r.stderr
+    auto_n, auto_m = round(8000 / 180000 * n_total), round(600 / 180000 * n_total)
+    assert (f"excess path: 8000 requested but the cell holds only {n_total} grains: using all {n_total}; "
+            f"the thesis' 8000 are 4.44 % of its 180000 grains; the same fraction of this cell is {auto_n}") in r.stdout
+    assert f"pair separation: 600 of {n_total} grains" in r.stdout
+    assert f"the same fraction of this cell is {auto_m}" in r.stdout
+    assert "coarser than the thesis' camera interval" in r.stdout and "every 2 ms" in r.stdout
+    js = json.loads((tmp_path / "f" / "figures.json").read_text())
+    assert js["excess"]["runs"][0]["count"] == dict(count=n_total, requested="8000", total=n_total, rule="capped")
+    assert js["pairs"]["runs"][0]["count"]["count"] == 600
+    # the default scales both counts to the cell and prints them
+    r = _cli("figures", run, "-o", tmp_path / "g", "--times", "2")
+    assert f"excess path: {auto_n} of {n_total} grains" in r.stdout
+    assert f"pair separation: {auto_m} of {n_total} grains" in r.stdout
+
+
+def test_default_pair_separation_is_the_mean_pair_distance(runs, tmp_path):
+    """Issue 16.3: the thesis' Delta d, <|r_ij(t)|>, is the default of every
+    entry point (library, figures, command line), and `pairs` reports the
+    other readings beside it."""
+    import inspect
+
+    from gritpy import figures, mixing
+    from gritpy.cli import build_parser
+
+    for f in (mixing.pair_separation, figures.pair_analysis, figures.pair_exponents, figures.make_figures):
+        assert inspect.signature(f).parameters["kind"].default == "mean", f.__name__
+    ap = build_parser()
+    for cmd in (["pairs", "r", "-o", "x"], ["mixing", "r"], ["figures", "r", "-o", "x"], ["exponent", "r"]):
+        assert ap.parse_args(cmd).kind == "mean", cmd
+    r = _cli("pairs", runs / "fingers", "-o", tmp_path / "p.png", "--json", tmp_path / "p.json")
+    assert r.returncode == 0, r.stderr
+    pr = json.loads((tmp_path / "p.json").read_text())["runs"][0]
+    assert pr["kind"] == "mean" and {"b"} <= set(pr["fits"]["vector"]) and {"b"} <= set(pr["fits"]["mean"])
+    line = [ln for ln in r.stdout.splitlines() if "<- default" in ln]
+    assert len(line) == 1 and line[0].strip().startswith("mean ")

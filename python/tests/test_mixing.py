@@ -7,8 +7,9 @@ import pytest
 from gritpy.io import read_series
 from gritpy.mixing import (bootstrap_exponent, excess_path_length, excess_path_vs_interval, fit_broken_power_law,
                            interface_heights, interface_roughness, layer_mixing_entropy, layer_thickness,
-                           fit_power_law, local_slope, lowest, pair_separation, scaled_count, seed_spread,
-                           subsample_frames, time_origin, viscosity_from_options)
+                           fit_power_law, local_slope, lowest, pair_separation, resolve_frame_interval,
+                           scaled_count, seed_spread, subsample_frames, time_origin, viscosity_from_options,
+                           THESIS_FRAME_INTERVAL)
 from gritpy.synthetic import (LAW_EXPONENTS, dimers, expected_excess_path, expected_pair_separation,
                               gaussian_displacements, layered_packing, packing, random_walk_drift, rice_mean,
                               write_run)
@@ -93,6 +94,74 @@ def test_excess_path_against_interval_random_walk():
         assert abs(r["excess"][-1] - exp) < 4 * se, (tau, r["excess"][-1], exp, se)
         finals.append(r["excess"][-1])
     assert all(a > b for a, b in zip(finals, finals[1:]))
+
+
+def _circling(n, dt, n_steps, R, omega, seed=0):
+    """n grains that all run round circles of radius R at angular speed
+    omega, from rest positions p_i: r_i(t) = p_i + R (cos wt - 1, sin wt)."""
+    rng = np.random.default_rng(seed)
+    p0 = np.column_stack([rng.uniform(0, 0.01, n), rng.uniform(0.01, 0.02, n)])
+    t = np.arange(n_steps + 1) * dt
+    loop = R * np.column_stack([np.cos(omega * t) - 1.0, np.sin(omega * t)])
+    return t, p0[None] + loop[:, None, :]
+
+
+def test_excess_path_of_a_circle_at_every_interval():
+    """Issue 16.5: eq. 6.2 on a known curve sampled at different intervals.
+    On a circle of radius R run at angular speed w, frames tau apart give
+    chords of 2 R sin(w tau / 2), so the path after t is (t / tau) 2 R
+    sin(w tau / 2), below the arc R w t by R w t (w tau)^2 / 24 + ...; the
+    centre of mass runs the same circle, so its drop is the chord
+    2 R sin(w t / 2) whatever tau is.  Exact (to round-off) for every
+    interval; the excess falls as the interval grows."""
+    R, w, dt, ns = 2e-4, 2 * np.pi / 0.02, 1e-4, 100  # half a turn of 20 ms in 10 ms
+    t, pos = _circling(300, dt, ns, R, w)
+    tf = t[-1]
+    finals = []
+    for k in (1, 2, 5, 10, 25):
+        tau = k * dt
+        r = excess_path_length(t, pos, n=300, frame_interval=tau)
+        assert list(r["frames"]) == list(range(0, ns + 1, k)) and r["interval"] == pytest.approx(tau)
+        s = np.arange(r["frames"].size)
+        np.testing.assert_allclose(r["path"], s * 2 * R * np.sin(w * tau / 2), rtol=1e-12, atol=1e-18)
+        np.testing.assert_allclose(r["drop"], 2 * R * np.sin(w * r["t"] / 2), rtol=1e-9, atol=1e-17)
+        exact = tf / tau * 2 * R * np.sin(w * tau / 2) - 2 * R * np.sin(w * tf / 2)
+        assert r["excess"][-1] == pytest.approx(exact, rel=1e-9)
+        # against the arc: the chord deficit R w t (w tau)^2 / 24 to leading order
+        arc = R * w * tf - 2 * R * np.sin(w * tf / 2)
+        assert arc - r["excess"][-1] == pytest.approx(R * w * tf * (w * tau) ** 2 / 24, rel=(w * tau) ** 2 / 20 + 1e-6)
+        finals.append(r["excess"][-1])
+    assert all(a > b for a, b in zip(finals, finals[1:]))
+    # a straight fall has no excess at any interval (the corners eq. 6.2 cuts are the circle's)
+    straight = pos[:1] + t[:, None, None] * np.array([0.0, -0.1])
+    for k in (1, 7, 25):
+        assert np.max(np.abs(excess_path_length(t, straight, n=300, frame_interval=k * dt)["excess"])) < 1e-15
+
+
+def test_excess_path_default_is_the_thesis_camera_interval():
+    """Issue 16.5: by default eq. 6.2 sums over frames 1 ms apart (the
+    thesis' 1000 fps camera): on output every 0.25 ms that is every 4th
+    frame and the circle's 1 ms answer; on output coarser than 1 ms every
+    frame is used and a note says why."""
+    assert THESIS_FRAME_INTERVAL == 1e-3
+    R, w = 2e-4, 2 * np.pi / 0.02
+    t, pos = _circling(50, 2.5e-4, 40, R, w)
+    r = excess_path_length(t, pos, n=50)
+    assert list(r["frames"]) == list(range(0, 41, 4)) and r["interval_note"] is None
+    assert r["excess"][-1] == pytest.approx(10 * 2 * R * np.sin(w * 1e-3 / 2) - 2 * R * np.sin(w * 0.01 / 2),
+                                            rel=1e-9)
+    every = excess_path_length(t, pos, n=50, frame_interval="all")
+    assert every["frames"].size == 41 and every["excess"][-1] > r["excess"][-1]
+    assert excess_path_length(t, pos, n=50, frame_interval=None)["frames"].size == 41
+    tc, pc = _circling(50, 2e-3, 10, R, w)
+    rc = excess_path_length(tc, pc, n=50)
+    assert rc["frames"].size == 11 and "coarser than the thesis' camera interval" in rc["interval_note"]
+    assert resolve_frame_interval("glycerol", np.arange(30) * 1e-3) == (0.02, None)
+    assert resolve_frame_interval("0.004", t) == (0.004, None)
+    iv, note = resolve_frame_interval("camera", np.arange(10) * 3e-4)
+    assert iv == 1e-3 and "nearest frames" in note
+    with pytest.raises(ValueError, match="bad frame interval"):
+        resolve_frame_interval("often", t)
 
 
 # --------------------------------------------------------------------------
