@@ -242,8 +242,8 @@ def resolve_frame_interval(spec, times):
     number [s] -> that interval.  When the output
     is coarser than the camera interval the camera cannot be imitated:
     every frame is used and the note says so (the excess path is then an
-    underestimate, by 6 % at 5 ms on grit's air-viscosity run, docs/thesis.md
-    section 5).  An explicit interval finer than the output stays an error
+    underestimate: by 2-7 % at 5 ms before landing on grit's air-viscosity
+    runs, docs/thesis.md section 9).  An explicit interval finer than the output stays an error
     (:func:`subsample_frames`)."""
     t = np.asarray(times, dtype=np.float64)
     key = spec.strip().lower() if isinstance(spec, str) else None
