@@ -118,7 +118,7 @@ typedef struct {
   PetscInt  nx, ny;
 } Band;
 
-static PetscErrorCode BandSim(const char *coupling, PetscReal mu, GritSim *sim, Band *b)
+static PetscErrorCode BandSim(const char *coupling, PetscReal mu, PetscReal mscale, GritSim *sim, Band *b)
 {
   const PetscReal d = 1.4e-4;
   char            opts[1024];
@@ -128,6 +128,7 @@ static PetscErrorCode BandSim(const char *coupling, PetscReal mu, GritSim *sim, 
   PetscCall(PetscSNPrintf(opts, sizeof(opts), "-cell_width %.17g -cell_height %.17g -grain_diameter %.17g -grain_spread 0 -grain_density 2500 -fluid_density 1065 -fluid_model darcy -grain_stiffness 50 -init_type none -da_grid_x 17 -da_grid_y 97 -pressure_ksp_rtol 1e-12 -dem_steps_per_contact 20 -fluid_coupling %s -grain_count %d",
                           16 * 2.5 * d, 96 * 2.5 * d, d, coupling, (int)(b->nx * b->ny)));
   if (mu > 0) PetscCall(PetscSNPrintf(opts + strlen(opts), sizeof(opts) - strlen(opts), " -fluid_viscosity %.17g", (double)mu));
+  if (mscale > 1) PetscCall(PetscSNPrintf(opts + strlen(opts), sizeof(opts) - strlen(opts), " -grain_mass_scale %.17g", (double)mscale));
   PetscCall(MakeSim(opts, sim));
   b->hx    = (*sim)->dem.dom.hx;
   b->hy    = (*sim)->dem.dom.hy;
@@ -168,18 +169,20 @@ static PetscErrorCode BandInteriorDeviation(GritSim sim, const Band *b, PetscRea
  * and velocity Verlet's full-step velocity is v(n) = (v(n-1/2) + v(n+1/2)) / 2. Interior grains
  * (10 node spacings from the band's edges, whose disturbance is below 1e-4 there, as above) must
  * follow it within 1e-4 |U| at every step; for tau = dt/100 the band is at U (to e^-100) after
- * two steps: the terminal speed of a plug in one solve interval. */
-static PetscErrorCode PlugLaw(PetscReal ratio, PetscReal mu_given, PetscInt nsteps, PetscInt *fails)
+ * two steps: the terminal speed of a plug in one solve interval. With mass scaling S
+ * (-grain_mass_scale) the same law holds with the drag time S tau and the time step sqrt(S) dt,
+ * and the terminal speed U does not change. */
+static PetscErrorCode PlugLaw(PetscReal ratio, PetscReal mu_given, PetscReal mscale, PetscInt nsteps, PetscInt *fails)
 {
   GritSim   sim;
   Band      b;
   PetscReal U, mu, vh, worst = 0;
   PetscFunctionBeginUser;
-  PetscCall(BandSim("implicit", 0, &sim, &b)); /* the time step and the band's rho_s, kappa: they do not depend on mu */
-  mu    = mu_given > 0 ? mu_given : sim->dem.par.rho_m * b.kappa * b.rs / (ratio * b.dt);
-  ratio = sim->dem.par.rho_m * b.kappa * b.rs / (mu * b.dt);
+  PetscCall(BandSim("implicit", 0, mscale, &sim, &b)); /* the time step and the band's rho_s, kappa: they do not depend on mu */
+  mu    = mu_given > 0 ? mu_given : mscale * sim->dem.par.rho_m * b.kappa * b.rs / (ratio * b.dt);
+  ratio = mscale * sim->dem.par.rho_m * b.kappa * b.rs / (mu * b.dt);
   PetscCall(GritSimDestroy(&sim));
-  PetscCall(BandSim("implicit", mu, &sim, &b));
+  PetscCall(BandSim("implicit", mu, mscale, &sim, &b));
   U = -b.kappa * (sim->dem.par.rho_m - sim->dem.par.rho_f) * sim->dem.par.g * b.rs / mu;
   PetscCall(GritSimPrime(sim));
   {
@@ -196,7 +199,7 @@ static PetscErrorCode PlugLaw(PetscReal ratio, PetscReal mu_given, PetscInt nste
       vh = vh1;
     }
   }
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "plug relaxation, implicit coupling: tau = %g dt (mu = %.4g Pa s, U = %.6e m/s), %" PetscInt_FMT " steps: largest deviation from the discrete exponential law %.2e |U| (bound 1e-4)\n", (double)ratio, (double)mu, (double)U, nsteps, (double)worst));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "plug relaxation, implicit coupling, mass scale %g: tau = %g dt (mu = %.4g Pa s, dt = %.4g s, U = %.6e m/s), %" PetscInt_FMT " steps: largest deviation from the discrete exponential law %.2e |U| (bound 1e-4)\n", (double)mscale, (double)ratio, (double)mu, (double)b.dt, (double)U, nsteps, (double)worst));
   if (!(worst <= 1e-4)) (*fails)++;
   PetscCall(GritSimDestroy(&sim));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -216,7 +219,7 @@ static PetscErrorCode AutoSwitch(PetscInt *fails)
   const PetscReal ratios[3] = {0.1, 3, 0.1};
   const PetscInt  steps[3]  = {3, 60, 3};
   PetscFunctionBeginUser;
-  PetscCall(BandSim("auto", 0, &sim, &b));
+  PetscCall(BandSim("auto", 0, 1, &sim, &b));
   mu0 = sim->dem.par.rho_m * b.kappa * b.rs / b.dt; /* tau = dt */
   sim->fl->mu = mu0 / ratios[0];
   PetscCall(GritSimPrime(sim));
@@ -299,9 +302,10 @@ int main(int argc, char **argv)
   PetscCall(PetscInitialize(&argc, &argv, NULL, help));
   PetscCall(Conservation(&fails));
   PetscCall(Plug(&fails));
-  PetscCall(PlugLaw(0.01, 0, 6, &fails)); /* tau = dt / 100 */
-  PetscCall(PlugLaw(10, 0, 40, &fails));  /* tau = 10 dt */
-  PetscCall(PlugLaw(0, 1.0, 20, &fails)); /* mu = 1 Pa s (pure glycerol is 1.4) */
+  PetscCall(PlugLaw(0.01, 0, 1, 6, &fails)); /* tau = dt / 100 */
+  PetscCall(PlugLaw(10, 0, 1, 40, &fails));  /* tau = 10 dt */
+  PetscCall(PlugLaw(0, 1.0, 1, 20, &fails)); /* mu = 1 Pa s (pure glycerol is 1.4) */
+  PetscCall(PlugLaw(0.5, 0, 100, 30, &fails)); /* mass scale 100: tau = 100 tau_0 = dt / 2, dt = 10 dt_0 */
   PetscCall(AutoSwitch(&fails));
   PetscCall(Invalid(&fails));
   PetscCall(VanishingRhs(&fails));

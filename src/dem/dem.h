@@ -33,7 +33,9 @@ typedef struct {
   PetscReal k;            /* stiffness used (N/m) */
   PetscReal zeta;         /* damping ratio from e */
   PetscReal cdamp;        /* gamma_d = cdamp sqrt(m_eff) = 2 zeta sqrt(k m_eff) */
-  PetscReal tc;           /* shortest contact duration (smallest pair) (s) */
+  PetscReal tc;           /* shortest contact duration (smallest pair) (s), of the grains' own mass */
+  PetscReal mscale;       /* inertia (mass) scaling of production runs: inertial mass mscale m (-grain_mass_scale) */
+  PetscReal st_max;       /* largest grain Stokes number mass scaling is allowed to reach */
   PetscReal m_min;
 } GritParams;
 
@@ -122,6 +124,8 @@ typedef struct {
   PetscInt  max_steps;
   /* derived */
   PetscReal dt, skin, rc;
+  PetscReal dt_settle, dt_run; /* the time step of each mode: mass scaling lengthens the run's by sqrt(mscale) */
+  PetscReal mscale;            /* the inertia factor of the current mode (1 while settling) */
   /* state */
   GritDemMode mode;
   PetscReal   drag;    /* settling: linear drag (1/s) */

@@ -40,8 +40,11 @@ PetscErrorCode GritDemSetFromOptions(GritDem *dem, MPI_Comm comm, PetscReal rho_
   PetscCall(GritOptionsRead(comm, &GritPlateOptions, &dem->pl));
   PetscCall(GritOptionsRead(comm, &GritGridOptions, &dem->dom));
   dem->pl.on = (PetscBool)(dem->pl.gamma > 0);
-  PetscCheck(dem->dt_user >= 0 && dem->dt_user <= par->tc / 5, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -dem_dt = %g s is out of range: allowed [0, t_c/5 = %g s]", (double)dem->dt_user, (double)(par->tc / 5));
-  dem->dt   = dem->dt_user > 0 ? dem->dt_user : par->tc / dem->steps_per_tc;
+  PetscCheck(dem->dt_user >= 0 && dem->dt_user <= PetscSqrtReal(par->mscale) * par->tc / 5, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -dem_dt = %g s is out of range: allowed [0, t_c/5 = %g s] (t_c of the inertial mass, -grain_mass_scale %g)", (double)dem->dt_user, (double)(PetscSqrtReal(par->mscale) * par->tc / 5), (double)par->mscale);
+  dem->dt_run    = dem->dt_user > 0 ? dem->dt_user : PetscSqrtReal(par->mscale) * par->tc / dem->steps_per_tc;
+  dem->dt_settle = par->mscale > 1 ? par->tc / dem->steps_per_tc : dem->dt_run; /* settling keeps the grains' own inertia */
+  dem->dt        = dem->dt_run;
+  dem->mscale    = par->mscale;
   dem->skin = dem->skin_d * par->d;
   dem->rc   = 2 * par->a_max + dem->skin;
   PetscCheck(dem->dt > 0 && !PetscIsInfOrNanReal(dem->dt), comm, PETSC_ERR_ARG_OUTOFRANGE, "The time step dt = %g s (t_c = %g s, -dem_steps_per_contact %g, -dem_dt %g) is not a positive finite number", (double)dem->dt, (double)par->tc, (double)dem->steps_per_tc, (double)dem->dt_user);
@@ -52,8 +55,9 @@ PetscErrorCode GritDemSetFromOptions(GritDem *dem, MPI_Comm comm, PetscReal rho_
     PetscCheck(2 * (PetscReal)par->N < (PetscReal)PETSC_MAX_INT, comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -grain_count = %" PetscInt_FMT ": the 2 values per grain of a snapshot's positions would exceed the largest PetscInt (%lld); at most %lld grains", par->N, (long long)PETSC_MAX_INT, (long long)(PETSC_MAX_INT / 2));
     PetscCheck(cells < (PetscReal)PETSC_MAX_INT, comm, PETSC_ERR_ARG_OUTOFRANGE, "The cell (-cell_width %g m x -cell_height %g m) holds %.3g neighbour-search cells of the contact range %g m (-grain_diameter, -grain_spread, -dem_skin): more than the largest PetscInt (%lld)", (double)par->W, (double)par->H, (double)cells, (double)dem->rc, (long long)PETSC_MAX_INT);
   }
-  dem->mode    = GRIT_DEM_RUN;
-  dem->floor_y = 0;
+  dem->mode      = GRIT_DEM_RUN;
+  dem->floor_y   = 0;
+  dem->par.cdamp = 2 * dem->par.zeta * PetscSqrtReal(dem->par.k * dem->mscale);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -164,7 +168,10 @@ PetscErrorCode GritDemRebuild(GritDem *dem)
   PetscCall(GritContactBuildList(dem->ct, &dem->par, g, dem->skin));
   PetscCall(PetscArraycpy(g->x0, g->re[GR_X], g->nown));
   PetscCall(PetscArraycpy(g->y0, g->re[GR_Y], g->nown));
-  for (PetscInt i = 0; i < g->nown; i++) g->minv[i] = 1 / g->re[GR_M][i]; /* added mass overwrites it every step */
+  {
+    const PetscReal s = dem->mscale;
+    for (PetscInt i = 0; i < g->nown; i++) g->minv[i] = 1 / (s * g->re[GR_M][i]); /* added mass overwrites it every step */
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -319,6 +326,11 @@ PetscErrorCode GritDemSetMode(GritDem *dem, GritDemMode mode, PetscReal drag)
   dem->mode    = mode;
   dem->drag    = mode == GRIT_DEM_SETTLE ? drag : 0;
   dem->floor_y = FloorVelocity(dem) * dem->t;
+  /* mass scaling acts in the run only: the settling keeps the grains' inertia and time step (the
+     next GritDemPrime rebuilds the inverse masses and the pair damping) */
+  dem->mscale     = mode == GRIT_DEM_SETTLE ? 1 : dem->par.mscale;
+  dem->dt         = mode == GRIT_DEM_SETTLE ? dem->dt_settle : dem->dt_run;
+  dem->par.cdamp  = 2 * dem->par.zeta * PetscSqrtReal(dem->par.k * dem->mscale);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -512,7 +524,8 @@ static PetscErrorCode DemFingerprint(void *ctx, GritFingerprint *fp)
   PetscCall(GritFingerprintAdd(fp, "scene_restitution", "-grain_restitution", p->e));
   PetscCall(GritFingerprintAdd(fp, "scene_stiffness", "contact stiffness k (N/m; -grain_stiffness, -grain_max_overlap, -grain_impact_velocity)", p->k));
   PetscCall(GritFingerprintAdd(fp, "scene_gravity", "-grain_gravity (m/s^2)", p->g));
-  PetscCall(GritFingerprintAdd(fp, "scene_time_step", "time step (s; -dem_dt, -dem_steps_per_contact)", dem->dt));
+  PetscCall(GritFingerprintAdd(fp, "scene_time_step", "time step (s; -dem_dt, -dem_steps_per_contact, -grain_mass_scale)", dem->dt_run));
+  PetscCall(GritFingerprintAdd(fp, "scene_mass_scale", "-grain_mass_scale", p->mscale));
   PetscCall(GritFingerprintAdd(fp, "scene_skin", "Verlet skin (m; -dem_skin)", dem->skin));
   PetscCall(GritFingerprintAdd(fp, "scene_grid_x", "grid nodes in x (-grid_spacing, -da_grid_x)", dem->dom.Mx));
   PetscCall(GritFingerprintAdd(fp, "scene_grid_y", "grid nodes in y (-grid_spacing, -da_grid_y)", dem->dom.My));

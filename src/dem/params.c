@@ -25,6 +25,8 @@ static const GritOption GrainOpts[] = {
   {"-impact_velocity", GRIT_OPT_REAL, P(v_impact), 0, 0, NULL, 0, INFINITY, 0, "m/s", "Impact speed the stiffness must hold within the target overlap", NULL, NULL},
   {"-pack_height", GRIT_OPT_REAL, P(H_pack), 0, -1, "-1 (from count and cell)", 0, 0, GRIT_OPT_NOCHECK, "m", "Packing height for the static load that sets k; < 0: from the count and the cell", NULL, "< 0 (derived) or (0, cell height] m"},
   {"-gravity", GRIT_OPT_REAL, P(g), 0, 9.81, NULL, 0, INFINITY, 0, "m/s^2", "Gravitational acceleration g", NULL, NULL},
+  {"-mass_scale", GRIT_OPT_REAL, P(mscale), 0, 1, "1 (off)", 1, 1e8, 0, "-", "Inertia (mass) scaling of the run (not the settling): inertial mass S m, weight and buoyancy unchanged; the contact time and time step grow by sqrt(S), the drag relaxation time by S. Valid where the grains' Stokes number stays small (printed at the first solve; docs/model.md)", NULL, NULL},
+  {"-mass_scale_st_max", GRIT_OPT_REAL, P(st_max), 0, 1e-4, NULL, 0, INFINITY, GRIT_OPT_LO_OPEN, "-", "Largest grain Stokes number S tau U / d (the scaled drag time over the time to fall one diameter) that -grain_mass_scale may reach in the packing; beyond it the run stops (1e-4: the centre-of-mass speed within 1e-3 in water/glycerol, docs/performance.md)", NULL, NULL},
 };
 #undef P
 const GritOptionTable GritCellOptions  = {"cell_", "Hele-Shaw cell", CellOpts, GRIT_NOPTS(CellOpts), NULL};
@@ -69,7 +71,7 @@ PetscErrorCode GritParamsSetFromOptions(GritParams *p, MPI_Comm comm, PetscReal 
   {
     const PetscReal le = PetscLogReal(p->e);
     p->zeta  = -le / PetscSqrtReal(PETSC_PI * PETSC_PI + le * le);
-    p->cdamp = 2 * p->zeta * PetscSqrtReal(p->k);
+    p->cdamp = 2 * p->zeta * PetscSqrtReal(p->k); /* of the grains' own mass; times sqrt(mscale) in a mass-scaled run */
     const PetscReal meff = 0.5 * p->m_min;
     const PetscReal w0   = PetscSqrtReal(p->k / meff);
     p->tc = PETSC_PI / (w0 * PetscSqrtReal(1 - p->zeta * p->zeta));
@@ -84,5 +86,6 @@ PetscErrorCode GritParamsView(const GritParams *p, PetscViewer v)
   PetscCall(PetscViewerASCIIPrintf(v, "Cell: W %g m, H %g m, gap %g m\n", (double)p->W, (double)p->H, (double)p->h));
   PetscCall(PetscViewerASCIIPrintf(v, "Grains: N %" PetscInt_FMT ", d %g m +- %g %%, rho_m %g kg/m^3, rho_f %g kg/m^3, g %g m/s^2\n", p->N, (double)p->d, (double)(100 * p->spread), (double)p->rho_m, (double)p->rho_f, (double)p->g));
   PetscCall(PetscViewerASCIIPrintf(v, "Contacts: k %g N/m (%s), e %g, zeta %g, shortest contact time %g s\n", (double)p->k, p->k_user > 0 ? "set" : "from target overlap", (double)p->e, (double)p->zeta, (double)p->tc));
+  if (p->mscale > 1) PetscCall(PetscViewerASCIIPrintf(v, "Mass scaling (-grain_mass_scale): inertial mass %g m in the run (weight unchanged): contact time %g s, drag relaxation times x %g; the grain Stokes number is checked at the first pressure solve (at most %g)\n", (double)p->mscale, (double)(p->tc * PetscSqrtReal(p->mscale)), (double)p->mscale, (double)p->st_max));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

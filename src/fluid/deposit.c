@@ -67,7 +67,7 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
       const PetscReal    kmu = w00 * n00[GF_KMU] + w10 * n10[GF_KMU] + w01 * n01[GF_KMU] + w11 * n11[GF_KMU];
       /* as the forces (forces.c) see them: 1/max(rs, rs_min) in the pressure force, the plate drag and the added mass */
       const PetscReal    rsf = PetscMax(rs, rsmin), phi = 1 - PetscMin(rs, rsmax);
-      const PetscReal    rhoe = fl->rho_m + rhof * phi / rsf;
+      const PetscReal    rhoe = fl->mscale * (fl->rho_m + rhof * phi / rsf);
       const PetscReal    itau = 1 / (rhoe * kmu * rsf), ipd = cpd / (rsf * rhoe);
       PetscReal          ad = FittedTheta(Delta * (itau + ipd)) * Delta;
       wvx = vx[p] + ad * fx[p] * minv[p];
@@ -191,7 +191,7 @@ PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem, PetscReal Delt
           n[GF_AB] = 0;
         }
         /* drag relaxation time of a grain here, rho_m kappa rho_s / mu, where grains are */
-        if (rs > fl->rs_min) fl->tau_min = PetscMin(fl->tau_min, fl->rho_m * PetscRealPart(n[GF_KMU]) * rsc);
+        if (rs > fl->rs_min) fl->tau_min = PetscMin(fl->tau_min, fl->mscale * fl->rho_m * PetscRealPart(n[GF_KMU]) * rsc);
       }
   }
   PetscCall(DMDAVecRestoreArrayDOF(fl->daf, fl->G, &a));

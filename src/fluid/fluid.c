@@ -73,8 +73,10 @@ PetscErrorCode GritFluidSetUp(GritFluid fl, GritDem *dem)
   PetscFunctionBeginUser;
   fl->dom   = dom;
   fl->h     = dem->par.h;
-  fl->rho_m = dem->par.rho_m;
+  fl->rho_m  = dem->par.rho_m;
+  fl->mscale = dem->par.mscale;
   if (fl->a_perm == 0) fl->a_perm = 0.5 * dem->par.d;
+  PetscCheck(fl->on || dem->par.mscale == 1, dem->comm, PETSC_ERR_ARG_INCOMP, "Option -grain_mass_scale = %g needs a fluid whose drag makes the grains overdamped (-fluid_model darcy): without one it only slows their fall by that factor", (double)dem->par.mscale);
   if (!fl->on) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(DMDAGetOwnershipRanges(dom->da, &lx, &ly, NULL));
   PetscCall(DMDACreate2d(dom->comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_BOX, dom->Mx, dom->My, dom->px, dom->py, GF_NF, 1, lx, ly, &fl->daf));
@@ -139,6 +141,24 @@ static PetscErrorCode Solve(GritFluid fl, PetscReal t)
  * chooses at each solve: explicit while the smallest drag time tau_min is at least dt (then it is
  * the more accurate of the two: docs/model.md), implicit below; an implicit run returns to
  * explicit once tau_min >= 2 dt, so that a tau_min near dt does not switch at every solve. */
+/* Mass scaling is valid while the grains stay overdamped: their Stokes number, the scaled drag
+ * time S tau over the time d / U to fall one diameter at the terminal speed U = tau g' (tau the
+ * unscaled drag time, g' = g (1 - rho_f / rho_m)), St = (S tau)^2 g' / (S d), at the smallest
+ * drag time of the packing; printed at the first solve, and the run refused beyond
+ * -grain_mass_scale_st_max. Dispersed grains (in bubbles, fingers) have larger drag times and
+ * Stokes numbers: the measured errors are in docs/performance.md. */
+static PetscErrorCode MassScaleCheck(GritFluid fl, GritDem *dem)
+{
+  const GritParams *p  = &dem->par;
+  const PetscReal   gp = p->g * (1 - p->rho_f / p->rho_m);
+  const PetscReal   st = fl->tau_min * fl->tau_min * gp / (fl->mscale * p->d);
+  PetscFunctionBeginUser;
+  PetscCall(PetscPrintf(fl->comm, "grit: mass scaling %g: drag time of the packing S tau_min = %g s (unscaled %g s), time step %g s; grain Stokes number S tau U / d = %.3g (at most %g, -grain_mass_scale_st_max)\n", (double)fl->mscale, (double)fl->tau_min, (double)(fl->tau_min / fl->mscale), (double)dem->dt, (double)st, (double)p->st_max));
+  PetscCheck(st <= p->st_max, fl->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -grain_mass_scale = %g gives the packing's grains a Stokes number S tau U / d = %.3g > %g (-grain_mass_scale_st_max): their inertia is no longer negligible (drag time %g s of the grains' own mass; terminal speed %g m/s). Use -grain_mass_scale <= %.3g", (double)fl->mscale, (double)st, (double)p->st_max, (double)(fl->tau_min / fl->mscale),
+             (double)(fl->tau_min / fl->mscale * gp), (double)(fl->mscale * p->st_max / st));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode DepositForSolve(GritFluid fl, GritDem *dem)
 {
   const PetscBool prime = (PetscBool)(dem->t_forces == dem->t);
@@ -146,6 +166,7 @@ static PetscErrorCode DepositForSolve(GritFluid fl, GritDem *dem)
   if (fl->coupling == GRIT_COUPLING_AUTO && fl->implicit && fl->tau_min >= 2 * dem->dt) fl->implicit = PETSC_FALSE;
   if (!fl->implicit || !fl->nsolves) { /* the fields (an implicit run's first ones give the drag times at the grains) */
     PetscCall(GritFluidDeposit(fl, dem, 0));
+    if (!fl->nsolves && fl->mscale > 1) PetscCall(MassScaleCheck(fl, dem));
     if (fl->coupling == GRIT_COUPLING_AUTO) fl->implicit = (PetscBool)(fl->tau_min < dem->dt);
     if (!fl->implicit) {
       PetscCall(GritFluidScheduleNext(fl, dem));

@@ -28,6 +28,7 @@ struct _n_GritFluid {
   /* grid (borrowed from the engine) and fields */
   const GritDomain *dom;
   PetscReal         h, rho_m; /* plate gap, grain density: from the engine */
+  PetscReal         mscale;   /* the engine's inertia scaling of the run (-grain_mass_scale): inertial densities mscale (rho_m + added) */
   DM                daf;      /* box-stencil DMDA, GF_NF dof, the ownership of the pressure DMDA */
   Vec               G, Gloc;  /* node fields (global, ghosted local) */
   Vec               kmu, rhs, p; /* kappa/mu, the Poisson rhs, the pressure: on the pressure DMDA */

@@ -12,7 +12,7 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
   const GritDomain  *dom = fl->dom;
   const PetscScalar *a;
   PetscInt           gxs, gys, gxm;
-  const PetscReal    ihx = 1 / dom->hx, ihy = 1 / dom->hy, h = fl->h, rf = fl->rho_f, cpd = 12 * fl->mu / h, rsmin = fl->rs_min, rsmax = fl->rs_max;
+  const PetscReal    ihx = 1 / dom->hx, ihy = 1 / dom->hy, h = fl->h, rf = fl->rho_f, cpd = 12 * fl->mu / h, rsmin = fl->rs_min, rsmax = fl->rs_max, ms = fl->mscale;
   const PetscReal   *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R], *m = g->re[GR_M];
   PetscFunctionBeginUser;
   PetscCall(DMDAGetGhostCorners(fl->daf, &gxs, &gys, NULL, &gxm, NULL, NULL));
@@ -44,7 +44,7 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
         g->fx[p] -= k * (ux - cp * gx);
         g->fy[p] -= k * (uy - cp * gy);
       }
-      if (AM) g->minv[p] = 1 / (m[p] + rf * phi * V * irsc);
+      if (AM) g->minv[p] = 1 / (ms * (m[p] + rf * phi * V * irsc));
     }
   }
   PetscCall(VecRestoreArrayRead(fl->Gloc, &a));

@@ -67,7 +67,7 @@ PetscErrorCode GritFluidExtrapolate(GritFluid fl, const GritDem *dem)
     for (PetscInt i = xs; i < xs + xm; i++) {
       PetscScalar    *n   = a[j][i];
       const PetscReal rs  = PetscRealPart(n[GF_RS]), rsc = PetscMin(PetscMax(rs, fl->rs_min), fl->rs_max);
-      const PetscReal tau = fl->rho_m * PetscRealPart(n[GF_KMU]) * rsc;
+      const PetscReal tau = fl->mscale * fl->rho_m * PetscRealPart(n[GF_KMU]) * rsc;
       n[GF_P]             = p[j][i] + PetscExpReal(-Delta / tau) * f * (p[j][i] - q[j][i]);
     }
   PetscCall(DMDAVecRestoreArrayRead(fl->dom->da, fl->pprev, &q));

@@ -104,7 +104,7 @@ PetscErrorCode GritInitCheck(GritSim sim, PetscBool dry)
   }
   if (in->type == GRIT_INIT_SETTLE) {
     PetscCheck(p->g > 0, sim->comm, PETSC_ERR_ARG_INCOMP, "Option -grain_gravity = %g with -init_type settle: without gravity the lattice does not settle (it would step for -init_settle_time %g s, %.3g steps, to no end); use -init_type hex or file, or -grain_gravity > 0", (double)p->g, (double)in->settle_tmax, (double)(in->settle_tmax / sim->dem.dt));
-    PetscCheck(in->settle_tmax / sim->dem.dt < (PetscReal)PETSC_MAX_INT - 1, sim->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -init_settle_time = %g s is %.3g time steps of dt = %g s: more than the largest step count %lld (PetscInt)", (double)in->settle_tmax, (double)(in->settle_tmax / sim->dem.dt), (double)sim->dem.dt, (long long)PETSC_MAX_INT);
+    PetscCheck(in->settle_tmax / sim->dem.dt_settle < (PetscReal)PETSC_MAX_INT - 1, sim->comm, PETSC_ERR_ARG_OUTOFRANGE, "Option -init_settle_time = %g s is %.3g time steps of dt = %g s: more than the largest step count %lld (PetscInt)", (double)in->settle_tmax, (double)(in->settle_tmax / sim->dem.dt_settle), (double)sim->dem.dt_settle, (long long)PETSC_MAX_INT);
     if (in->use_cache) {
       const PetscLogDouble one = 16384 + p->N * (5.0 * sizeof(PetscReal) + 3.0 * sizeof(PetscInt));
       if (dry) PetscCall(GritDirCheck(sim->comm, in->cache_dir, "-init_cache_dir", one, "one cached packing", NULL));
@@ -209,7 +209,7 @@ static PetscErrorCode CacheKey(GritSim sim, char *key, size_t len, char *path, s
   uint64_t          h  = 1469598103934665603ULL;
   PetscFunctionBeginUser;
   PetscCall(PetscSNPrintf(key, len, "settle-v2 W=%.17g H=%.17g h=%.17g N=%" PetscInt_FMT " d=%.17g spread=%.17g rho_m=%.17g rho_f=%.17g e=%.17g k=%.17g g=%.17g dt=%.17g seed=%" PetscInt_FMT " gap=%.17g tmax=%.17g ke=%.17g drag=%.17g vj=%.17g flip=%d",
-                          (double)p->W, (double)p->H, (double)p->h, p->N, (double)p->d, (double)p->spread, (double)p->rho_m, (double)p->rho_f, (double)p->e, (double)p->k, (double)p->g, (double)sim->dem.dt, in->seed, (double)in->lattice_gap, (double)in->settle_tmax,
+                          (double)p->W, (double)p->H, (double)p->h, p->N, (double)p->d, (double)p->spread, (double)p->rho_m, (double)p->rho_f, (double)p->e, (double)p->k, (double)p->g, (double)sim->dem.dt_settle, in->seed, (double)in->lattice_gap, (double)in->settle_tmax,
                           (double)in->settle_ke, (double)in->settle_drag, (double)in->vjitter, (int)in->flip));
   for (const char *c = key; *c; c++) h = (h ^ (unsigned char)*c) * 1099511628211ULL;
   PetscCall(PetscSNPrintf(path, plen, "%s/packing-%016llx.h5", in->cache_dir, (unsigned long long)h));

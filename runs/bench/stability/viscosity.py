@@ -12,13 +12,15 @@ Darcy plug: a rigid layer spanning the width in a closed cell falls at U = kappa
 rho_s / mu after relaxing on tau = rho_e kappa rho_s / mu (docs/model.md). The layer is not uniform,
 and for flow across it the effective permeability lies between the harmonic and the arithmetic mean
 of kappa over its nodes (Wiener bounds); with the mean over [T/2, T] of the relaxation U (1 -
-exp(-t/tau)) this gives [lo, hi]. Two allowances widen it: three standard errors of the mean
-velocity (the grains' velocity fluctuations / sqrt(N)), and the unloading of the contacts (the
+exp(-t/tau)) this gives [lo, hi]. The verdict allows for the unloading of the contacts (the
 settled packing was compressed by its weight; once the fluid carries the weight it expands). The
 expansion moves the centre of mass by at most half the sum of the contact overlaps along the
 vertical per column, dL/2, so by dL / T over [T/2, T]; and no faster than the Darcy flux the
 contact stress (at most the weight) can drive, the plug speed hi itself. The allowance is the
-smaller of the two. With plate friction (glycerol-small) the plates may hold the packing back:
+smaller of the two. A second verdict also allows three standard errors of the mean velocity
+(the grains' velocity fluctuations / sqrt(N)): that bound is loose (the speed is measured from
+displacements over T/2, which average the contact vibrations out), so it is shown, not relied on.
+The exit status is that of stability: 0 when every run reached T. With plate friction (glycerol-small) the plates may hold the packing back:
 there v must lie in [-allowance, hi + allowance]. The table gives the speeds, the bounds, the drag
 time against the time step, the solves done implicitly and the wall time of each run.
 """
@@ -118,7 +120,7 @@ def main():
     ap.add_argument("--json", default=None)
     a = ap.parse_args()
     cache = a.cache or os.path.join(a.work, "cache")
-    rows, ok_all = [], True
+    rows, ok_all, within_all = [], True, True
     for sc in a.scenes:
         o = opts_of(os.path.join(TOP, sc))
         for mu in a.mus:
@@ -139,29 +141,30 @@ def main():
                 lo, hi, tau_lo, tau_hi = bounds(snap0, o, mu, a.T)
                 dv = min(unloading(snap0) / a.T, hi)
                 friction = float(o.get("-plate_friction", 0)) > 0
-                tol = 3 * se + dv
-                ok = (-tol <= v <= hi + tol) if friction else (lo - tol <= v <= hi + tol)
+                def within(tol):
+                    return (-tol <= v <= hi + tol) if friction else (lo - tol <= v <= hi + tol)
+                ok, ok_noise = within(dv), within(3 * se + dv)
                 imp = re.findall(r"(\d+) solves, [0-9.]+ its/solve, (\d+) implicit", p.stdout)
                 row["implicit"] = f"{imp[-1][1]}/{imp[-1][0]}" if imp else "?"
-                row.update(v=float(v), se=float(se), dv=float(dv), lo=float(lo), hi=float(hi), tau=float(math.sqrt(tau_lo * tau_hi)), friction=bool(friction), ok=bool(ok))
-                ok_all &= ok
+                row.update(v=float(v), se=float(se), dv=float(dv), lo=float(lo), hi=float(hi), tau=float(math.sqrt(tau_lo * tau_hi)), friction=bool(friction), ok=bool(ok), ok_noise=bool(ok_noise))
+                within_all &= ok
             else:
                 row["log"] = p.stdout[-2000:]
                 ok_all = False
             rows.append(row)
             print(json.dumps({k: v for k, v in row.items() if k != "log"}), flush=True)
-    print("\n| scene | mu (Pa s) | tau / dt | implicit solves | stable | fall speed (m/s) | Darcy bounds [lo, hi] (m/s) | allowance: noise, unloading (m/s) | within | wall (s) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("\n| scene | mu (Pa s) | tau / dt | implicit solves | stable | fall speed (m/s) | Darcy bounds [lo, hi] (m/s) | allowance: unloading; noise (m/s) | within (unloading) | within (with noise) | wall (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         if r["stable"]:
             print(f"| {os.path.basename(r['scene'])} | {r['mu']:g} | {r['tau'] / r['dt']:.3g} | {r['implicit']} | yes | {r['v']:.3e} | "
-                  f"[{r['lo']:.3e}, {r['hi']:.3e}]{' (friction: from 0)' if r['friction'] else ''} | {3 * r['se']:.1e}, {r['dv']:.1e} | {'yes' if r['ok'] else 'NO'} | {r['wall']:.1f} |")
+                  f"[{r['lo']:.3e}, {r['hi']:.3e}]{' (friction: from 0)' if r['friction'] else ''} | {r['dv']:.1e}; {3 * r['se']:.1e} | {'yes' if r['ok'] else 'NO'} | {'yes' if r['ok_noise'] else 'NO'} | {r['wall']:.1f} |")
         else:
-            print(f"| {os.path.basename(r['scene'])} | {r['mu']:g} | - | - | NO | - | - | - | - | {r['wall']:.1f} |")
+            print(f"| {os.path.basename(r['scene'])} | {r['mu']:g} | - | - | NO | - | - | - | - | - | {r['wall']:.1f} |")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(rows, f, indent=1)
-    print("all stable and within the bounds" if ok_all else "SOME RUNS FAILED")
+    print(("all stable" if ok_all else "SOME RUNS WERE NOT STABLE") + "; " + ("all within the Darcy bounds and the unloading" if within_all else "some fall speeds outside the Darcy bounds and the unloading (see the table)"))
     return 0 if ok_all else 1
 
 

@@ -11,8 +11,13 @@ the pressure solves, CG iterations (total and per solve), the RMS and largest gr
 T against the reference (by id, in mean diameters d), the relative error of the packing's
 centre-of-mass speed over [T/2, T], and the pressure's share of the run (-log_view: GritPressure
 and GritDeposit over the Run stage). Configuration keys: K (-fluid_solve_every), rtol
-(-pressure_ksp_rtol), tol (-fluid_solve_tol), x (-fluid_extrapolate), explicit (-fluid_coupling
-explicit), reuse (-pressure_reuse_pc); anything else is passed through as -key value.
+(-pressure_ksp_rtol), tol (-fluid_solve_tol), x (-fluid_extrapolate), explicit / implicit
+(-fluid_coupling), reuse (-pressure_reuse_pc); anything else is passed through as -key value. The
+reference runs again after the configurations; speed-ups are against the mean of its two wall times
+(the spread of the two says how much the machine's load moved the clock). A second speed-up is
+free of the load: every run makes the same grain steps, so its non-fluid time G is the same, and
+with the fluid share f measured within each run (-log_view), time = G / (1 - f): speed-up =
+(1 - f) / (1 - f_reference); 1 / (1 - f_reference) is the largest any coupling can give.
 """
 import argparse
 import csv
@@ -32,7 +37,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 TOP = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
 ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_rmaps_base_oversubscribe="1")
 KEYS = {"K": "-fluid_solve_every", "rtol": "-pressure_ksp_rtol", "tol": "-fluid_solve_tol", "reuse": "-pressure_reuse_pc"}
-FLAGS = {"x": ["-fluid_extrapolate"], "explicit": ["-fluid_coupling", "explicit"]}
+FLAGS = {"x": ["-fluid_extrapolate"], "explicit": ["-fluid_coupling", "explicit"], "implicit": ["-fluid_coupling", "implicit"]}
 
 
 def options(cfg):
@@ -97,11 +102,12 @@ def main():
                                                       "tol=1e-3,K=200,rtol=1e-3", "tol=1e-2,K=200,rtol=1e-3", "tol=1e-2,K=200,rtol=1e-3,x"])
     ap.add_argument("--extra", default="", help="options for every run, the reference too (configuration syntax)")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--ref", default="K=1,rtol=1e-10", help="the reference configuration (default: a solve every step, rtol 1e-10)")
     a = ap.parse_args()
     a.cache = a.cache or os.path.join(a.work, "cache")
-    ref = run(a, "ref", "K=1,rtol=1e-10")
+    ref = run(a, "ref", a.ref)
     rows = [ref]
-    print(f"# reference (solve every step, rtol 1e-10): {ref['wall']:.1f} s, {ref['solves']} solves, {ref['its'] / ref['solves']:.1f} its/solve, fluid {ref['fluid']:.1f} % of the run; "
+    print(f"# reference `{a.ref}`: {ref['wall']:.1f} s, {ref['solves']} solves, {ref['its'] / ref['solves']:.1f} its/solve, fluid {ref['fluid']:.1f} % of the run; "
           f"{a.scene}{' ' + a.extra if a.extra else ''}, T = {a.T} s, {a.ranks} ranks", flush=True)
     print("| configuration | wall (s) | speed-up | solves | CG its | its/solve | fluid share (%) | RMS error (d) | max error (d) | COM speed error |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -111,6 +117,17 @@ def main():
         rows.append(r)
         print(f"| `{cfg}` | {r['wall']:.1f} | {ref['wall'] / r['wall']:.2f} | {r['solves']} | {r['its']:.0f} | {r['its'] / r['solves']:.2f} | {r['fluid']:.1f} | "
               f"{r['rms']:.2e} | {r['max']:.2e} | {r['com']:.1e} |", flush=True)
+    again = run(a, "ref2", a.ref)
+    mean = 0.5 * (ref["wall"] + again["wall"])
+    print(f"# reference again: {again['wall']:.1f} s (first {ref['wall']:.1f} s); speed-ups against their mean {mean:.1f} s:")
+    print("| configuration | speed-up (mean reference) | speed-up from the fluid shares |")
+    print("|---|---|---|")
+    for r in rows[1:]:
+        r["speedup"] = mean / r["wall"]
+        r["speedup_share"] = (100 - r["fluid"]) / (100 - ref["fluid"])
+        print(f"| `{r['cfg']}` | {r['speedup']:.2f} | {r['speedup_share']:.2f} |")
+    print(f"# the largest speed-up the fluid allows here (no fluid cost at all): {100 / (100 - ref['fluid']):.2f}")
+    rows.append(again)
     if a.json:
         with open(a.json, "w") as f:
             json.dump(rows, f, indent=1)
