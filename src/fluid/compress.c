@@ -637,7 +637,8 @@ PetscErrorCode GritCompressCheckpointable(GritCompress C, PetscBool *ok, char *w
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode WriteVec(PetscViewer v, Vec x, const char *name)
+/* a Vec of the checkpoint under its dataset name (its own name kept): written, or read (load) */
+static PetscErrorCode CheckpointVec(PetscViewer v, Vec x, const char *name, PetscBool load)
 {
   const char *cur;
   char        keep[256];
@@ -646,22 +647,8 @@ static PetscErrorCode WriteVec(PetscViewer v, Vec x, const char *name)
   PetscCall(PetscStrncpy(keep, cur, sizeof keep));
   PetscCall(PetscObjectSetName((PetscObject)x, name));
   PetscCall(PetscViewerHDF5PushGroup(v, GROUP));
-  PetscCall(VecView(x, v));
-  PetscCall(PetscViewerHDF5PopGroup(v));
-  PetscCall(PetscObjectSetName((PetscObject)x, keep));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
-static PetscErrorCode ReadVec(PetscViewer v, Vec x, const char *name)
-{
-  const char *cur;
-  char        keep[256];
-  PetscFunctionBeginUser;
-  PetscCall(PetscObjectGetName((PetscObject)x, &cur));
-  PetscCall(PetscStrncpy(keep, cur, sizeof keep));
-  PetscCall(PetscObjectSetName((PetscObject)x, name));
-  PetscCall(PetscViewerHDF5PushGroup(v, GROUP));
-  PetscCall(VecLoad(x, v));
+  if (load) PetscCall(VecLoad(x, v));
+  else PetscCall(VecView(x, v));
   PetscCall(PetscViewerHDF5PopGroup(v));
   PetscCall(PetscObjectSetName((PetscObject)x, keep));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -684,11 +671,11 @@ PetscErrorCode GritCompressSave(GritCompress C, PetscViewer v)
     char name[64], tn[64];
     PetscCall(PetscSNPrintf(name, sizeof name, "compress_history_%" PetscInt_FMT, k));
     PetscCall(PetscSNPrintf(tn, sizeof tn, "compress_history_time_%" PetscInt_FMT, k));
-    PetscCall(WriteVec(v, hx[k], name));
+    PetscCall(CheckpointVec(v, hx[k], name, PETSC_FALSE));
     PetscCall(PetscViewerHDF5WriteAttribute(v, GROUP, tn, PETSC_REAL, &ht[k]));
   }
-  if (C->nbuilds >= 1) PetscCall(WriteVec(v, C->jfirst, "compress_pc_rows_first"));
-  if (C->nbuilds >= 2) PetscCall(WriteVec(v, C->jlast, "compress_pc_rows_last"));
+  if (C->nbuilds >= 1) PetscCall(CheckpointVec(v, C->jfirst, "compress_pc_rows_first", PETSC_FALSE));
+  if (C->nbuilds >= 2) PetscCall(CheckpointVec(v, C->jlast, "compress_pc_rows_last", PETSC_FALSE));
   PetscCall(PetscViewerHDF5WriteAttribute(v, GROUP, "compress_ts_type", PETSC_STRING, type));
   PetscCall(PetscViewerHDF5WriteAttribute(v, GROUP, "compress_ts_steps", PETSC_INT, &steps));
   PetscCall(PetscViewerHDF5WriteAttribute(v, GROUP, "compress_history_count", PETSC_INT, &n));
@@ -740,7 +727,7 @@ PetscErrorCode GritCompressLoad(GritCompress C, PetscViewer v, Vec Floc)
         PetscCall(VecDuplicate(C->s, &hx[k]));
         PetscCall(PetscSNPrintf(name, sizeof name, "compress_history_%" PetscInt_FMT, k));
         PetscCall(PetscSNPrintf(tn, sizeof tn, "compress_history_time_%" PetscInt_FMT, k));
-        PetscCall(ReadVec(v, hx[k], name));
+        PetscCall(CheckpointVec(v, hx[k], name, PETSC_TRUE));
         PetscCall(PetscViewerHDF5ReadAttribute(v, GROUP, tn, PETSC_REAL, NULL, &ht[k]));
       }
       PetscCall(GritTSBDF2SetHistory(C->ts, n, hx, ht));
@@ -759,12 +746,12 @@ PetscErrorCode GritCompressLoad(GritCompress C, PetscViewer v, Vec Floc)
     KSP  ksp;
     PetscCall(TSGetSNES(C->ts, &snes));
     PetscCall(SNESGetKSP(snes, &ksp));
-    PetscCall(ReadVec(v, C->jfirst, "compress_pc_rows_first"));
+    PetscCall(CheckpointVec(v, C->jfirst, "compress_pc_rows_first", PETSC_TRUE));
     PetscCall(SetRows(C, C->jfirst, C->J));
     PetscCall(KSPSetOperators(ksp, C->J, C->J));
     PetscCall(KSPSetUp(ksp));
     if (C->nbuilds >= 2) {
-      PetscCall(ReadVec(v, C->jlast, "compress_pc_rows_last"));
+      PetscCall(CheckpointVec(v, C->jlast, "compress_pc_rows_last", PETSC_TRUE));
       PetscCall(SetRows(C, C->jlast, C->J));
       PetscCall(KSPSetOperators(ksp, C->J, C->J));
       PetscCall(KSPSetUp(ksp));

@@ -37,6 +37,19 @@ PetscErrorCode GritFreeBytes(const char *dir, PetscLogDouble *bytes)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* rank 0's findings on a directory, on every rank: refused (not writable, too little room) naming the option */
+static PetscErrorCode DirVerdict(MPI_Comm comm, const char *dir, const char *option, PetscLogDouble need, const char *what, int ok, PetscLogDouble freeb, char *why, size_t len, PetscLogDouble *freeb_out)
+{
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Bcast(&ok, 1, MPI_INT, 0, comm));
+  PetscCallMPI(MPI_Bcast(&freeb, 1, MPI_DOUBLE, 0, comm));
+  PetscCallMPI(MPI_Bcast(why, (PetscMPIInt)len, MPI_CHAR, 0, comm));
+  PetscCheck(ok, comm, PETSC_ERR_FILE_OPEN, "Directory %s (%s) is not writable%s", dir, option, why);
+  PetscCheck(freeb < 0 || freeb >= need, comm, PETSC_ERR_FILE_WRITE, "Directory %s (%s) has %.3g MB free, less than %s (%.3g MB): free some space or choose another %s", dir, option, freeb / 1e6, what, need / 1e6, option);
+  if (freeb_out) *freeb_out = freeb;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritDirPrepare(MPI_Comm comm, const char *dir, const char *option, PetscLogDouble need, const char *what, PetscLogDouble *freeb_out)
 {
   PetscMPIInt    rank;
@@ -68,12 +81,7 @@ PetscErrorCode GritDirPrepare(MPI_Comm comm, const char *dir, const char *option
     if (ok) remove(probe);
     if (ok) PetscCall(GritFreeBytes(dir, &freeb));
   }
-  PetscCallMPI(MPI_Bcast(&ok, 1, MPI_INT, 0, comm));
-  PetscCallMPI(MPI_Bcast(&freeb, 1, MPI_DOUBLE, 0, comm));
-  PetscCallMPI(MPI_Bcast(why, (PetscMPIInt)sizeof why, MPI_CHAR, 0, comm));
-  PetscCheck(ok, comm, PETSC_ERR_FILE_OPEN, "Directory %s (%s) is not writable%s", dir, option, why);
-  PetscCheck(freeb < 0 || freeb >= need, comm, PETSC_ERR_FILE_WRITE, "Directory %s (%s) has %.3g MB free, less than %s (%.3g MB): free some space or choose another %s", dir, option, freeb / 1e6, what, need / 1e6, option);
-  if (freeb_out) *freeb_out = freeb;
+  PetscCall(DirVerdict(comm, dir, option, need, what, ok, freeb, why, sizeof why, freeb_out));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -107,12 +115,7 @@ PetscErrorCode GritDirCheck(MPI_Comm comm, const char *dir, const char *option, 
       snprintf(why, sizeof why, ": %.400s: %.90s", at, strerror(errno));
     } else PetscCall(GritFreeBytes(at, &freeb));
   }
-  PetscCallMPI(MPI_Bcast(&ok, 1, MPI_INT, 0, comm));
-  PetscCallMPI(MPI_Bcast(&freeb, 1, MPI_DOUBLE, 0, comm));
-  PetscCallMPI(MPI_Bcast(why, (PetscMPIInt)sizeof why, MPI_CHAR, 0, comm));
-  PetscCheck(ok, comm, PETSC_ERR_FILE_OPEN, "Directory %s (%s) is not writable%s", dir, option, why);
-  PetscCheck(freeb < 0 || freeb >= need, comm, PETSC_ERR_FILE_WRITE, "Directory %s (%s) has %.3g MB free, less than %s (%.3g MB): free some space or choose another %s", dir, option, freeb / 1e6, what, need / 1e6, option);
-  if (freeb_out) *freeb_out = freeb;
+  PetscCall(DirVerdict(comm, dir, option, need, what, ok, freeb, why, sizeof why, freeb_out));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
