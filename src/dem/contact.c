@@ -299,6 +299,38 @@ PetscErrorCode GritContactLargestOverlap(GritContact ct, const GritParams *par, 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Overlaps now: the largest of the pairs and walls of the owned grains, the sum and count of the
+ * pair overlaps (a pair with a ghost counts one half here, the other half on the ghost's owner). */
+PetscErrorCode GritContactOverlapSums(GritContact ct, const GritParams *par, PetscReal floor_y, const GritGrains *g, PetscReal *max, PetscReal *sum, PetscReal *npairs)
+{
+  const PetscInt   n = g->nown + g->nghost;
+  const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R];
+  PetscReal        mx = 0, s = 0, c = 0;
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    PetscReal o[4];
+    GritWallOverlaps(x[i], y[i], r[i], par->W, par->H, floor_y, o);
+    for (PetscInt w = 0; w < 4; w++) mx = PetscMax(mx, o[w]);
+  }
+  for (PetscInt p = 0; p < n && ct->nstart; p++) {
+    const PetscInt i = ct->order[p];
+    for (PetscInt q = ct->nstart[p]; q < ct->nstart[p + 1]; q++) {
+      const PetscInt  j  = ct->nbr[q];
+      const PetscReal dx = x[i] - x[j], dy = y[i] - y[j], rs = r[i] + r[j], d2 = dx * dx + dy * dy;
+      if (d2 < rs * rs) {
+        const PetscReal ov = rs - PetscSqrtReal(d2), w = (i < g->nown && j < g->nown) ? 1 : 0.5;
+        mx = PetscMax(mx, ov);
+        s += w * ov;
+        c += w;
+      }
+    }
+  }
+  *max    = mx;
+  *sum    = s;
+  *npairs = c;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Brute-force check of the list (tests): every pair involving an owned grain with
  * distance < r_i + r_j + margin must be in the list exactly once (margin = skin
  * right after a build, 0 later: pairs in contact). */

@@ -31,6 +31,7 @@ typedef struct {
   /* derived */
   PetscReal a_min, a_max; /* radius range (m) */
   PetscReal k;            /* stiffness used (N/m) */
+  PetscReal F_static;     /* the static load that sets k from -grain_max_overlap: 4 x the buoyant weight of a one-diameter column of the packing (N) */
   PetscReal zeta;         /* damping ratio from e */
   PetscReal cdamp;        /* gamma_d = cdamp sqrt(m_eff) = 2 zeta sqrt(k m_eff) */
   PetscReal tc;           /* shortest contact duration (smallest pair) (s) */
@@ -125,6 +126,8 @@ typedef struct {
   /* state */
   GritDemMode mode;
   PetscReal   drag;    /* settling: linear drag (1/s) */
+  PetscReal   damp;    /* settling: local non-viscous damping coefficient (-), 0: off */
+  PetscReal   fsum;    /* settling: sum of |gravity + contact force| over the owned grains at the last force evaluation (N) */
   PetscReal   floor_y; /* floor position now (m) */
   PetscReal   t;        /* simulated time (s) */
   PetscReal   t_forces; /* time of the positions the forces are evaluated at: t after GritDemPrime, t + dt after GritDemDrift */
@@ -155,6 +158,17 @@ PetscErrorCode GritDemAccelerate(GritDem *);         /* a = f / m_inertial (afte
 PetscErrorCode GritDemKick(GritDem *);               /* second half kick; the clock advances */
 PetscErrorCode GritDemStep(GritDem *, GritStatus *); /* a dry step: drift, forces, kick */
 PetscErrorCode GritDemSetMode(GritDem *, GritDemMode, PetscReal drag); /* settling: dry, fixed floor, no plate friction, drag */
+PetscErrorCode GritDemSetDamping(GritDem *, PetscReal alpha);           /* settling: local damping -alpha |F_c| sign(v_c) per component (0: off) */
+/* the contact law and time step (packing with soft contacts, and back): k, the dashpots from e,
+   t_c and dt; GritDemPrime next (its rebuild caches the dashpot coefficients of the new k) */
+PetscErrorCode GritDemSetContactLaw(GritDem *, PetscReal k, PetscReal dt);
+/* FIRE (Bitzek et al. 2006): the power P = sum F_i . v_i of the forces of the last evaluation,
+   summed exactly in fixed point (so that its sign, which FIRE acts on, is the same on any rank
+   count); the mixing v_i <- (1 - a) v_i + a |v_i| F_i / |F_i| per grain, or v = 0 (stop) */
+PetscErrorCode GritDemFirePower(GritDem *, PetscReal *P);
+PetscErrorCode GritDemFireMix(GritDem *, PetscReal a, PetscBool stop);
+PetscErrorCode GritDemUnbalancedForce(GritDem *, PetscReal *);          /* settling: sum |F_i| / sum m_i g' (gravity with buoyancy; drag and damping excluded) */
+PetscErrorCode GritDemOverlapStats(GritDem *, PetscReal *max, PetscReal *mean); /* now: the largest overlap (pairs and walls) and the mean over grain pairs in contact (m) */
 PetscErrorCode GritDemKineticEnergy(GritDem *, PetscReal *);
 PetscErrorCode GritDemEnergy(GritDem *, PetscReal *); /* kinetic + elastic + gravitational (with buoyancy, above the floor) */
 PetscErrorCode GritDemMaxOverlap(GritDem *, PetscReal *);

@@ -29,6 +29,7 @@ PetscErrorCode GritContactBuildList(GritContact, const GritParams *, GritGrains 
 PetscErrorCode GritContactForces(GritContact, const GritParams *, PetscReal floor_y, PetscReal floor_v, PetscBool PN, GritGrains *);
 PetscErrorCode GritContactElasticEnergy(GritContact, const GritParams *, PetscReal floor_y, const GritGrains *, PetscReal *);
 PetscErrorCode GritContactLargestOverlap(GritContact, const GritParams *, PetscReal floor_y, const GritGrains *, PetscReal *ov, PetscInt *i, PetscInt *j); /* j < 0: wall -1-j */
+PetscErrorCode GritContactOverlapSums(GritContact, const GritParams *, PetscReal floor_y, const GritGrains *, PetscReal *max, PetscReal *sum, PetscReal *npairs); /* a pair with a ghost counts 1/2 */
 PetscErrorCode GritContactListBrute(GritContact, const GritGrains *, PetscReal margin, PetscInt *npairs, PetscInt *nmissing);
 PetscErrorCode GritContactDestroy(GritContact *);
 

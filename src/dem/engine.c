@@ -12,7 +12,9 @@
  * the checks the guards ask for, and the engine's checkpoint state. */
 #include "dem_impl.h"
 #include <petscviewerhdf5.h>
+#include <math.h>
 #include <stddef.h>
+#include <stdint.h>
 
 static const GritOption DemOpts[] = {
   {"-steps_per_contact", GRIT_OPT_REAL, offsetof(GritDem, steps_per_tc), 0, 25, NULL, 5, INFINITY, 0, "-", "Time steps per shortest contact duration t_c", NULL, ">= 5 (velocity Verlet needs a resolved contact)"},
@@ -267,9 +269,28 @@ PetscErrorCode GritDemDrift(GritDem *dem, GritStatus *st)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Settling: the linear drag -c m v_p and the local non-viscous damping -alpha |F_c| sign(v_p,c)
+ * of each component c (Cundall's damping: a fixed fraction of the unbalanced force opposes the
+ * motion, so every mode loses the same fraction of its energy per cycle, the slow modes of a
+ * tall packing as much as the contact vibrations); with c = alpha = 0 the force is unchanged bit
+ * for bit. Returns the sum of |F| before drag and damping (the unbalanced force). */
+static inline PetscReal SettleKernel(GritGrains *g, PetscReal c, PetscReal alpha)
+{
+  const PetscReal *m = g->re[GR_M], *vx = g->re[GR_VPX], *vy = g->re[GR_VPY];
+  PetscReal       *fx = g->fx, *fy = g->fy, s = 0;
+  for (PetscInt i = 0; i < g->nown; i++) {
+    const PetscReal fxi = fx[i], fyi = fy[i];
+    const PetscReal sx = (PetscReal)((vx[i] > 0) - (vx[i] < 0)), sy = (PetscReal)((vy[i] > 0) - (vy[i] < 0));
+    s += PetscSqrtReal(fxi * fxi + fyi * fyi);
+    fx[i] = fxi - c * m[i] * vx[i] - alpha * PetscAbsReal(fxi) * sx;
+    fy[i] = fyi - c * m[i] * vy[i] - alpha * PetscAbsReal(fyi) * sy;
+  }
+  return s;
+}
+
 /* Gravity, walls, contacts; with plate friction fcap[i] = 2 gamma lambda S_i P_par,i where
  * P_par,i = the sum of the repulsive normal forces / (2 pi a_i h) (thesis eq. 4.9); while
- * settling, an extra linear drag. */
+ * settling, an extra linear drag and the local damping. */
 PetscErrorCode GritDemForces(GritDem *dem)
 {
   GritGrains *g  = &dem->gr;
@@ -280,13 +301,10 @@ PetscErrorCode GritDemForces(GritDem *dem)
     const PetscReal c = dem->pl.gamma * dem->pl.lambda / dem->par.h; /* 2 gamma lambda pi a^2 / (2 pi a h) = gamma lambda a / h */
     for (PetscInt i = 0; i < g->nown; i++) g->fcap[i] *= c * g->re[GR_R][i];
   }
-  if (dem->mode == GRIT_DEM_SETTLE && dem->drag > 0) {
-    const PetscReal  c = dem->drag;
-    const PetscReal *m = g->re[GR_M], *vx = g->re[GR_VPX], *vy = g->re[GR_VPY];
-    for (PetscInt i = 0; i < g->nown; i++) {
-      g->fx[i] -= c * m[i] * vx[i];
-      g->fy[i] -= c * m[i] * vy[i];
-    }
+  if (dem->mode == GRIT_DEM_SETTLE) {
+    PetscCall(PetscLogEventBegin(GritDemLog.integrate, 0, 0, 0, 0));
+    dem->fsum = SettleKernel(g, dem->drag, dem->damp);
+    PetscCall(PetscLogEventEnd(GritDemLog.integrate, 0, 0, 0, 0));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -318,7 +336,91 @@ PetscErrorCode GritDemSetMode(GritDem *dem, GritDemMode mode, PetscReal drag)
   PetscFunctionBeginUser;
   dem->mode    = mode;
   dem->drag    = mode == GRIT_DEM_SETTLE ? drag : 0;
+  dem->damp    = 0;
   dem->floor_y = FloorVelocity(dem) * dem->t;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritDemSetDamping(GritDem *dem, PetscReal alpha)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(alpha >= 0 && alpha < 1, dem->comm, PETSC_ERR_ARG_OUTOFRANGE, "Local damping %g is out of range [0, 1)", (double)alpha);
+  dem->damp = dem->mode == GRIT_DEM_SETTLE ? alpha : 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritDemSetContactLaw(GritDem *dem, PetscReal k, PetscReal dt)
+{
+  GritParams *p = &dem->par;
+  PetscFunctionBeginUser;
+  PetscCheck(k > 0 && dt > 0, dem->comm, PETSC_ERR_ARG_OUTOFRANGE, "Contact law k = %g N/m, dt = %g s: both must be positive", (double)k, (double)dt);
+  p->tc    = p->tc * PetscSqrtReal(p->k / k); /* t_c scales as 1/sqrt(k) at fixed zeta */
+  p->k     = k;
+  p->cdamp = 2 * p->zeta * PetscSqrtReal(k);
+  dem->dt  = dt; /* the caller primes next (GritDemPrime rebuilds the lists: the cached dashpot coefficients) */
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Each term in units of 2^-40 of the largest |F_i . v_i| (an exact global maximum): the int64
+ * sum is exact, hence independent of the order of summation, for up to 2^23 grains. */
+PetscErrorCode GritDemFirePower(GritDem *dem, PetscReal *P)
+{
+  const GritGrains *g  = &dem->gr;
+  const PetscReal  *fx = g->fx, *fy = g->fy, *vx = g->re[GR_VX], *vy = g->re[GR_VY];
+  const PetscReal   one = 1099511627776.0; /* 2^40 */
+  PetscReal         M = 0;
+  int64_t           q = 0;
+  PetscFunctionBeginUser;
+  PetscCheck(dem->par.N < 8388608, dem->comm, PETSC_ERR_SUP, "FIRE's exact power sum holds at most 2^23 grains");
+  for (PetscInt i = 0; i < g->nown; i++) M = PetscMax(M, PetscAbsReal(fx[i] * vx[i] + fy[i] * vy[i]));
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &M, 1, MPIU_REAL, MPIU_MAX, dem->comm));
+  if (!(M > 0)) {
+    *P = 0;
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  for (PetscInt i = 0; i < g->nown; i++) q += (int64_t)llround((fx[i] * vx[i] + fy[i] * vy[i]) / M * one);
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &q, 1, MPI_INT64_T, MPI_SUM, dem->comm));
+  *P = (PetscReal)q * M / one;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritDemFireMix(GritDem *dem, PetscReal a, PetscBool stop)
+{
+  GritGrains      *g  = &dem->gr;
+  const PetscReal *fx = g->fx, *fy = g->fy, b = stop ? 0 : 1 - a, c = stop ? 0 : a;
+  PetscReal       *vx = g->re[GR_VX], *vy = g->re[GR_VY];
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogEventBegin(GritDemLog.integrate, 0, 0, 0, 0));
+  for (PetscInt i = 0; i < g->nown; i++) {
+    const PetscReal v2 = vx[i] * vx[i] + vy[i] * vy[i], f2 = fx[i] * fx[i] + fy[i] * fy[i];
+    const PetscReal s = f2 > 0 ? c * PetscSqrtReal(v2 / f2) : 0;
+    vx[i] = b * vx[i] + s * fx[i];
+    vy[i] = b * vy[i] + s * fy[i];
+  }
+  PetscCall(PetscLogEventEnd(GritDemLog.integrate, 0, 0, 0, 0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritDemUnbalancedForce(GritDem *dem, PetscReal *ratio)
+{
+  const GritGrains *g    = &dem->gr;
+  const PetscReal   gfac = dem->par.g * (1 - dem->par.rho_f / dem->par.rho_m);
+  PetscReal         s[2] = {dem->fsum, 0};
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < g->nown; i++) s[1] += g->re[GR_M][i] * gfac;
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, s, 2, MPIU_REAL, MPIU_SUM, dem->comm));
+  *ratio = s[1] > 0 ? s[0] / s[1] : 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritDemOverlapStats(GritDem *dem, PetscReal *max, PetscReal *mean)
+{
+  PetscReal loc[3], sum[2];
+  PetscFunctionBeginUser;
+  PetscCall(GritContactOverlapSums(dem->ct, &dem->par, dem->floor_y, &dem->gr, &loc[0], &loc[1], &loc[2]));
+  PetscCallMPI(MPIU_Allreduce(&loc[0], max, 1, MPIU_REAL, MPIU_MAX, dem->comm));
+  PetscCallMPI(MPIU_Allreduce(&loc[1], sum, 2, MPIU_REAL, MPIU_SUM, dem->comm));
+  *mean = sum[1] > 0 ? sum[0] / sum[1] : 0;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -60,6 +60,7 @@ PetscErrorCode GritParamsSetFromOptions(GritParams *p, MPI_Comm comm, PetscReal 
        times the mean; 4 brings the measured maximum overlap to the target) */
     const PetscReal Fst  = 4 * (p->rho_m - p->rho_f) * p->g * p->h * p->d * 0.82 * Hp;
     const PetscReal kst  = Fst / dmax;
+    p->F_static = Fst;
     /* dynamic load: a grain pair (m_eff = m/2) meeting at v_impact: delta = v sqrt(m_eff/k) */
     const PetscReal kdyn = 0.5 * mmean * p->v_impact * p->v_impact / (dmax * dmax);
     p->k = p->k_user > 0 ? p->k_user : PetscMax(kst, kdyn);

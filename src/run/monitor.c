@@ -48,19 +48,52 @@ PetscErrorCode GritMonitorStep(GritSim sim, PetscBool force)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Settling: its own progress measure, the kinetic energy over the settled threshold, and an
- * ETA bounded by -init_settle_time (settling stops at the threshold or at that time). */
-PetscErrorCode GritMonitorSettle(GritSim sim, PetscReal ke, PetscReal ke0, PetscReal tmin)
+/* Settling and packing: lines labelled "settling", the settled measure r over its threshold
+ * (the packing is settled at r < 1), steps/s, and an ETA from the recent rate at which log r
+ * falls (smoothed over the last lines like the step rate, not averaged since the start): the
+ * time to r = 1, at least the time to the minimum settling time (steps_min), at most the time
+ * to the step budget (steps_max). Printed every -grit_monitor_every steps, or when 10 s of wall
+ * clock have passed since the last line (and at the first call). */
+PetscErrorCode GritMonitorSettle(GritSim sim, const char *what, PetscReal r, PetscReal steps_min, PetscReal steps_max, const char *detail)
 {
-  GritDem  *dem = &sim->dem;
-  PetscReal sps;
+  GritMonitor   *mon = &sim->mon;
+  GritDem       *dem = &sim->dem;
+  PetscLogDouble now;
+  PetscReal      sps, lr, eta, cap;
+  PetscBool      known;
   PetscFunctionBeginUser;
-  if (!sim->run.monitor || dem->step % sim->run.monitor_every) PetscFunctionReturn(PETSC_SUCCESS);
-  sps = Rate(&sim->mon, dem->step);
-  {
-    const PetscReal left = (sim->init.settle_tmax - dem->t) / dem->dt;
-    PetscCall(PetscPrintf(sim->comm, "grit: settling: step %8" PetscInt_FMT " t %.4e s (at least %.3g s, at most %.3g s)  KE/threshold %.3e  %7.1f steps/s  ETA at most %9.1f s\n", dem->step, (double)dem->t, (double)tmin, (double)sim->init.settle_tmax, (double)(ke / ke0), (double)sps,
-                          (double)(sps > 0 ? PetscMax(left, 0) / sps : 0)));
+  if (!sim->run.monitor) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscTime(&now));
+  { /* the same decision on every rank: rank 0's clock */
+    PetscMPIInt due = (PetscMPIInt)(dem->step % sim->run.monitor_every == 0 || mon->wlast == 0 || now - mon->wlast >= 10);
+    PetscCallMPI(MPI_Bcast(&due, 1, MPI_INT, 0, sim->comm));
+    if (!due) PetscFunctionReturn(PETSC_SUCCESS);
   }
+  sps = Rate(mon, dem->step);
+  lr  = PetscLogReal(PetscMax(r, 1e-300));
+  if (mon->wconv > 0 && now > mon->wconv) {
+    const PetscReal c = (mon->lconv - lr) / (now - mon->wconv);
+    mon->conv_rate    = mon->conv_rate != 0 ? 0.5 * mon->conv_rate + 0.5 * c : c;
+  }
+  mon->wconv = now;
+  mon->lconv = lr;
+  cap        = sps > 0 ? PetscMax(steps_max, 0) / sps : 0;
+  known      = (PetscBool)(r <= 1 || mon->conv_rate > 0);
+  eta        = r <= 1 ? 0 : (known ? lr / mon->conv_rate : cap);
+  if (sps > 0) eta = PetscMax(eta, PetscMax(steps_min, 0) / sps);
+  eta = PetscMin(eta, cap);
+  PetscCall(PetscPrintf(sim->comm, "grit: settling: %s: step %8" PetscInt_FMT "  settled measure %.3e (settled < 1, log10 %+.2f)  %s  %7.1f steps/s  ETA %s%.1f s (at most %.1f s)\n", what, dem->step, (double)r, (double)PetscLog10Real(PetscMax(r, 1e-300)), detail, (double)sps, known ? "" : ">= ", (double)eta, (double)cap));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritMonitorReset(GritSim sim)
+{
+  PetscFunctionBeginUser;
+  sim->mon.wlast     = 0;
+  sim->mon.slast     = 0;
+  sim->mon.rate      = 0;
+  sim->mon.wconv     = 0;
+  sim->mon.lconv     = 0;
+  sim->mon.conv_rate = 0;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

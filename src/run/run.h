@@ -41,7 +41,16 @@ typedef struct {
   char      cache_dir[PETSC_MAX_PATH_LEN];
   char      file[PETSC_MAX_PATH_LEN];
   PetscReal vjitter; /* initial random speed (m/s) */
+  /* how the settled packing is made (-init_pack) and the parameters of relax */
+  PetscInt  pack;          /* GritPackMethod */
+  PetscReal pack_fraction; /* 2-D solid fraction of the compact start lattice */
+  PetscReal pack_overlap;  /* overlap target of the soft contacts (fraction of d) */
+  PetscReal pack_damping;  /* local damping coefficient */
+  PetscReal pack_spc;      /* steps per contact time while relaxing */
+  PetscReal pack_force;    /* settled: unbalanced force / weight below this */
+  PetscInt  pack_max_steps, pack_check_steps;
 } GritInit;
+typedef enum { GRIT_PACK_SETTLE, GRIT_PACK_RELAX } GritPackMethod;
 
 /* ------------------------------------------------------------------ */
 typedef struct {
@@ -50,6 +59,8 @@ typedef struct {
   PetscLogDouble wlast;        /* the last line: wall clock, step, smoothed rate (steps/s) */
   PetscInt       slast;
   PetscReal      rate;
+  PetscLogDouble wconv; /* settling: wall clock and log(progress) of the last line, smoothed decay rate of log(progress) (1/s) */
+  PetscReal      lconv, conv_rate;
 } GritMonitor;
 
 /* ------------------------------------------------------------------ */
@@ -106,7 +117,10 @@ PetscErrorCode GritInitApply(GritSim);
 PetscErrorCode GritInitStateModule(GritInit *, GritStateModule *); /* checkpoint: the initial state's parameters in the fingerprint */
 
 PetscErrorCode GritMonitorStep(GritSim, PetscBool force);
-PetscErrorCode GritMonitorSettle(GritSim, PetscReal ke, PetscReal ke0, PetscReal tmin);
+/* settling and packing: what (the method and phase), r (the settled measure over its threshold:
+   settled at r < 1), the steps at least still to go (a minimum time) and at most (the budget), detail */
+PetscErrorCode GritMonitorSettle(GritSim, const char *what, PetscReal r, PetscReal steps_min, PetscReal steps_max, const char *detail);
+PetscErrorCode GritMonitorReset(GritSim);
 
 PetscErrorCode GritGuardSetFromOptions(GritGuard *, MPI_Comm);
 PetscErrorCode GritGuardCheck(GritSim, GritGuardCause *);                        /* collective checks of grains and fields */
