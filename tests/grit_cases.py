@@ -11,6 +11,9 @@ Cases
              count conserved (grit aborts on any loss), bit-identical to 1 rank
   roundtrip  snapshot -> -init_type file -> snapshot: identical content
   packing    settled packing fraction inside its derived range
+  pack       -init_pack relax against settle on the same cell: settled (KE, unbalanced force,
+             overlaps), packing fraction, its profile and the height within one grain row,
+             bit-identical on 1 and 2 ranks
   fluid_parallel / compressible  Darcy coupling (Poisson / TS) on 1 and 2 ranks
   badoptions bad input fails with a message naming the option, exit != 0,
              and leaves an existing output directory untouched
@@ -19,6 +22,7 @@ import argparse
 import glob
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -244,6 +248,65 @@ def case_packing(args):
     lo, hi = 0.80, 0.9069
     print(f"packing: bulk 2-D solid fraction {phi:.4f} (range [{lo}, {hi}])")
     assert lo <= phi <= hi, f"packing fraction {phi} outside [{lo}, {hi}]"
+
+
+SETTLED = re.compile(r"grit: settled \d+ grains \((\w+)\) in \S+ s of simulated time \((\d+) steps, \S+ s wall\), kinetic energy \S+ J "
+                     r"\(threshold \S+ J, ratio (\S+)\), unbalanced force / weight (\S+), overlap max (\S+) % d, mean (\S+) % d")
+
+
+def case_pack(args):
+    """-init_pack relax makes the packing settle makes, settled to the same criteria, in fewer steps.
+
+    One 5 mm x 8 mm cell, 1500 grains, both methods on 2 ranks, relax also on 1 rank. Asserted:
+    * settled: kinetic energy below the threshold at the end (both), relax's check phase with
+      the settle dynamics stays below it; relax's unbalanced force below -init_pack_force
+      and below settle's; largest overlap within the target -grain_max_overlap (1 % of d);
+    * the same packing: the heights within one grain row (sqrt(3)/2 d), hence the bulk packing
+      fractions within phi sqrt(3) d / (2 H) (the fraction that moves the height by a row), each
+      of 3 slabs of the profile within twice that (a third of the grains: sqrt(3) x the noise);
+      the mean overlap (set by the weight the contacts carry) within 25 %;
+    * relax on 1 rank bit-identical to 2 ranks; relax takes fewer steps than settle."""
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "runs", "bench", "pack"))
+    from packstats import stats
+    base = os.path.join(args.workdir, "pack")
+    shutil.rmtree(base, ignore_errors=True)
+    cell = BASE[:BASE.index("-init_settle_time")] + ["-init_cache", "0", "-init_flip", "0", "-dem_t_final", "0", "-out_every", "1", "-init_settle_time", "0.1"]
+    res = {}
+    for name, n, extra in (("settle", 2, ["-init_pack", "settle"]), ("relax", 2, ["-init_pack", "relax"]), ("relax1", 1, ["-init_pack", "relax"])):
+        p = run(args, n, cell + extra + ["-out_dir", f"{base}/{name}"])
+        m = SETTLED.search(p.stdout)
+        assert m, p.stdout[-2000:]
+        res[name] = dict(zip(("method", "steps", "ke", "fr", "ovmax", "ovmean"), m.groups()), stats=stats(snaps(f"{base}/{name}")[0], bins=3), out=p.stdout)
+    s, r = res["settle"], res["relax"]
+    d = float(h5py.File(snaps(f"{base}/relax")[0], "r").attrs["grain_diameter"])
+    for x in (s, r):
+        st = x["stats"]
+        print(f"pack: {x['method']:6s} {int(x['steps']):6d} steps, KE/threshold {float(x['ke']):.3g}, unbalanced force/weight {float(x['fr']):.3g}, overlap max {st['overlap_max_pct_d']:.3f} % d, "
+              f"mean {st['overlap_mean_pct_d']:.4f} % d, phi {st['phi_bulk']:.4f}, profile {' '.join(f'{v:.3f}' for v in st['phi_profile'])}, height {1e3 * st['height_m']:.3f} mm")
+    for x in (s, r):
+        assert float(x["ke"]) < 1, f"{x['method']}: kinetic energy / threshold {x['ke']} at the end"
+        assert x["stats"]["overlap_max_pct_d"] <= 1.0, f"{x['method']}: largest overlap {x['stats']['overlap_max_pct_d']} % d above the 1 % target"
+    chk = re.search(r"check with the settle dynamics\): \d+ steps, largest kinetic energy / threshold (\S+)", r["out"])
+    assert chk and float(chk.group(1)) < 1, r["out"][-2000:]
+    assert float(r["fr"]) < 0.1 and float(r["fr"]) < float(s["fr"]), (r["fr"], s["fr"])
+    row = np.sqrt(3) / 2 * d
+    dh = abs(r["stats"]["height_m"] - s["stats"]["height_m"])
+    tol = s["stats"]["phi_bulk"] * row / s["stats"]["height_m"]
+    dphi = abs(r["stats"]["phi_bulk"] - s["stats"]["phi_bulk"])
+    print(f"pack: height difference {1e6 * dh:.1f} um (one row {1e6 * row:.1f} um), packing fraction difference {dphi:.4f} (tolerance {tol:.4f}), "
+          f"profile differences {' '.join(f'{abs(a - b):.4f}' for a, b in zip(r['stats']['phi_profile'], s['stats']['phi_profile']))} (tolerance {2 * tol:.4f})")
+    assert dh <= row, f"heights differ by {dh} m, more than a row {row} m"
+    assert dphi <= tol, f"bulk packing fractions differ by {dphi}, more than {tol}"
+    for a, b in zip(r["stats"]["phi_profile"], s["stats"]["phi_profile"]):
+        assert abs(a - b) <= 2 * tol, (r["stats"]["phi_profile"], s["stats"]["phi_profile"])
+    q = r["stats"]["overlap_mean_pct_d"] / s["stats"]["overlap_mean_pct_d"]
+    assert abs(q - 1) <= 0.25, f"mean overlaps differ: ratio {q}"
+    assert int(r["steps"]) < int(s["steps"]), (r["steps"], s["steps"])
+    da, _ = load(snaps(f"{base}/relax")[0])
+    db, _ = load(snaps(f"{base}/relax1")[0])
+    for k in da:
+        assert np.array_equal(da[k], db[k]), f"relax on 1 rank differs from 2 ranks in {k}"
+    print(f"pack: relax {int(r['steps'])} steps against settle {int(s['steps'])}; relax bit-identical on 1 and 2 ranks")
 
 
 def case_badoptions(args):
@@ -968,7 +1031,7 @@ def case_validation(args):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "badoptions", "fluid_parallel", "compressible", "scenes", "cache",
+    ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "pack", "badoptions", "fluid_parallel", "compressible", "scenes", "cache",
                                      "restart", "restart_compressible", "crash", "signals", "guards", "diskfull",
                                      "ownership", "damage", "largegrains", "validation"])
     ap.add_argument("--grit", required=True)
