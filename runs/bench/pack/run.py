@@ -2,14 +2,15 @@
 """Benchmark of the two ways to make the settled packing (-init_pack settle | relax) for the
 full-size air and water/glycerol scenes (180 000 grains, 2 ranks). One command:
 
-    /usr/bin/python3 runs/bench/pack/run.py [--out DIR] [--np 2] [--settle-time 0.004] [--scenes air glycerol]
+    /usr/bin/python3 runs/bench/pack/run.py [--out DIR] [--np 2] [--strip-np 1] [--settle-time 0.0015] [--scenes air glycerol]
 
 For each scene:
-  1. a full-height strip (2.5 mm of the 5 cm width, 8700 grains, the full scene's stiffness via
-     -grain_pack_height) packed with both methods to the end: steps, simulated time, wall time,
-     kinetic energy / threshold, unbalanced force, overlaps, packing fraction, its profile, height;
-  2. the full 180 000-grain scene with relax, to the end;
-  3. the full scene with settle, time-limited (-init_settle_time --settle-time): its steps/s.
+  1. the full 180 000-grain scene with relax, to the end;
+  2. the full scene with settle, time-limited (-init_settle_time --settle-time): its steps/s;
+  3. a full-height strip (2.5 mm of the 5 cm width, 8700 grains, the full scene's stiffness via
+     -grain_pack_height; 1 rank) packed with both methods to the end: steps, simulated time, wall
+     time, kinetic energy / threshold, unbalanced force, overlaps, packing fraction, its profile,
+     height.
      settle's steps depend on the packing height, not its width (the fall and the decay of the
      column's vibrations), so its full-size wall time is extrapolated as the strip's step count
      over the full scene's steps/s (and the strip's relax step count is compared with the full
@@ -40,9 +41,9 @@ def load():
     return open("/proc/loadavg").read().split()[0]
 
 
-def grit(a, name, extra):
+def grit(a, name, extra, np):
     out = os.path.join(a.out, name)
-    cmd = ["mpirun", "--oversubscribe", "-n", str(a.np), os.path.join(TOP, "build", "grit"), "-init_cache_dir", os.path.join(a.out, "cache"),
+    cmd = ["mpirun", "--oversubscribe", "-n", str(np), os.path.join(TOP, "build", "grit"), "-init_cache_dir", os.path.join(a.out, "cache"),
            "-dem_t_final", "0", "-out_every", "1", "-out_dir", out, "-out_overwrite", "-grit_monitor", "-grit_monitor_every", "20000",
            "-init_flip", "0", "-log_view", f":{out}.log_view"] + extra
     l0, t0 = load(), time.time()
@@ -68,7 +69,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=os.path.join(TOP, "out", "bench-pack"))
     ap.add_argument("--np", type=int, default=2)
-    ap.add_argument("--settle-time", type=float, default=0.004, help="simulated time of the time-limited full-size settle (s)")
+    ap.add_argument("--strip-np", type=int, default=1, help="ranks of the strips (small: 2 ranks wait on each other on a loaded machine)")
+    ap.add_argument("--settle-time", type=float, default=0.0015, help="simulated time of the time-limited full-size settle (s)")
     ap.add_argument("--scenes", nargs="+", default=["air", "glycerol"])
     ap.add_argument("--skip-full", action="store_true", help="strips only")
     a = ap.parse_args()
@@ -78,11 +80,13 @@ def main():
         opts = ["-options_file", os.path.join(TOP, "runs", f"{sc}.opts")]
         strip = opts + ["-cell_width", "0.0025", "-grain_count", "8700", "-grain_pack_height", repr(HPACK), "-init_cache", "0"]
         print(f"{sc}:", flush=True)
-        r = {"strip_settle": grit(a, f"{sc}-strip-settle", strip + ["-init_pack", "settle"]),
-             "strip_relax": grit(a, f"{sc}-strip-relax", strip + ["-init_pack", "relax"])}
+        r = {}
         if not a.skip_full:
-            r["full_relax"] = grit(a, f"{sc}-full-relax", opts + ["-init_pack", "relax", "-init_cache", "0"])
-            r["full_settle_limited"] = grit(a, f"{sc}-full-settle-limited", opts + ["-init_pack", "settle", "-init_cache", "0", "-init_settle_time", repr(a.settle_time)])
+            r["full_relax"] = grit(a, f"{sc}-full-relax", opts + ["-init_pack", "relax", "-init_cache", "0"], a.np)
+            r["full_settle_limited"] = grit(a, f"{sc}-full-settle-limited", opts + ["-init_pack", "settle", "-init_cache", "0", "-init_settle_time", repr(a.settle_time)], a.np)
+        r["strip_settle"] = grit(a, f"{sc}-strip-settle", strip + ["-init_pack", "settle"], a.strip_np)
+        r["strip_relax"] = grit(a, f"{sc}-strip-relax", strip + ["-init_pack", "relax"], a.strip_np)
+        if not a.skip_full:
             lim = r["full_settle_limited"]
             sps = lim["steps"] / lim["pack_wall_s"]
             r["full_settle_extrapolated"] = {"steps_per_s": sps, "steps": r["strip_settle"]["steps"], "wall_s": r["strip_settle"]["steps"] / sps,
