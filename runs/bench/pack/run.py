@@ -14,13 +14,16 @@ For each scene:
      settle's steps depend on the packing height, not its width (the fall and the decay of the
      column's vibrations), so its full-size wall time is extrapolated as the strip's step count
      over the full scene's steps/s (and the strip's relax step count is compared with the full
-     scene's to check the premise).
+     scene's to check the premise). The full scene's settle steps/s is taken from relax's check
+     phase (500 steps of settle's own dynamics, scene's time step, on the dense packing; -log_view
+     event GritPackCheck), and from the time-limited settle where it ran (the lattice's fall).
 Prints a table; writes DIR/results.json. The load (uptime) is printed before and after each run.
 """
 import argparse
 import json
 import os
 import re
+import resource
 import subprocess
 import sys
 import time
@@ -47,8 +50,11 @@ def grit(a, name, extra, np):
            "-dem_t_final", "0", "-out_every", "1", "-out_dir", out, "-out_overwrite", "-grit_monitor", "-grit_monitor_every", "20000",
            "-init_flip", "0", "-log_view", f":{out}.log_view"] + extra
     l0, t0 = load(), time.time()
+    c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     p = subprocess.run(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     wall = time.time() - t0
+    c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (c1.ru_utime + c1.ru_stime - c0.ru_utime - c0.ru_stime) / np  # per rank: about the wall time on an idle machine
     open(out + ".log", "w").write(p.stdout)
     if p.returncode:
         print(p.stdout[-3000:])
@@ -57,10 +63,14 @@ def grit(a, name, extra, np):
     keys = ["n", "method", "sim_time_s", "steps", "pack_wall_s", "ke_J", "ke0_J", "ke_ratio", "unbalanced", "ov_max_pct", "ov_mean_pct"]
     r = dict(zip(keys, m.groups()))
     r = {k: (v if k == "method" else float(v)) for k, v in r.items()}
-    r.update(name=name, run_wall_s=wall, load_before=l0, load_after=load())
+    r.update(name=name, run_wall_s=wall, cpu_per_rank_s=cpu, load_before=l0, load_after=load())
+    for line in open(out + ".log_view"):  # the settle dynamics on the dense packing: relax's check phase
+        tok = line.split()
+        if tok and tok[0] == "GritPackCheck":
+            r["check_time_s"] = float(tok[3])
     snap = sorted(f for f in os.listdir(out) if f.startswith("snap_"))[0]
     r["stats"] = stats(os.path.join(out, snap), bins=8)
-    print(f"  {name}: {int(r['steps'])} steps, {r['pack_wall_s']:.1f} s wall (load {l0} -> {r['load_after']}), KE/thr {r['ke_ratio']:.3g}, "
+    print(f"  {name}: {int(r['steps'])} steps, {r['pack_wall_s']:.1f} s wall (load {l0} -> {r['load_after']}), run {wall:.0f} s wall, {cpu:.0f} s CPU per rank, KE/thr {r['ke_ratio']:.3g}, "
           f"phi {r['stats']['phi_bulk']:.4f}, height {1e3 * r['stats']['height_m']:.2f} mm", flush=True)
     return r
 
@@ -73,6 +83,7 @@ def main():
     ap.add_argument("--settle-time", type=float, default=0.0015, help="simulated time of the time-limited full-size settle (s)")
     ap.add_argument("--scenes", nargs="+", default=["air", "glycerol"])
     ap.add_argument("--skip-full", action="store_true", help="strips only")
+    ap.add_argument("--skip-full-settle", action="store_true", help="no time-limited full-size settle (its steps/s is the same for both scenes)")
     a = ap.parse_args()
     os.makedirs(a.out, exist_ok=True)
     res = {}
@@ -83,28 +94,30 @@ def main():
         r = {}
         if not a.skip_full:
             r["full_relax"] = grit(a, f"{sc}-full-relax", opts + ["-init_pack", "relax", "-init_cache", "0"], a.np)
-            r["full_settle_limited"] = grit(a, f"{sc}-full-settle-limited", opts + ["-init_pack", "settle", "-init_cache", "0", "-init_settle_time", repr(a.settle_time)], a.np)
+            if not a.skip_full_settle:
+                r["full_settle_limited"] = grit(a, f"{sc}-full-settle-limited", opts + ["-init_pack", "settle", "-init_cache", "0", "-init_settle_time", repr(a.settle_time)], a.np)
         r["strip_settle"] = grit(a, f"{sc}-strip-settle", strip + ["-init_pack", "settle"], a.strip_np)
         r["strip_relax"] = grit(a, f"{sc}-strip-relax", strip + ["-init_pack", "relax"], a.strip_np)
         if not a.skip_full:
-            lim = r["full_settle_limited"]
-            sps = lim["steps"] / lim["pack_wall_s"]
+            # settle's cost per step on the dense packing: relax's check phase is settle's dynamics at the scene's step
+            sps = 500 / r["full_relax"]["check_time_s"]
             r["full_settle_extrapolated"] = {"steps_per_s": sps, "steps": r["strip_settle"]["steps"], "wall_s": r["strip_settle"]["steps"] / sps,
-                                             "relax_steps_strip_over_full": r["strip_relax"]["steps"] / r["full_relax"]["steps"]}
+                                             "relax_steps_strip_over_full": r["strip_relax"]["steps"] / r["full_relax"]["steps"],
+                                             "relax_steps_per_s": r["full_relax"]["steps"] / r["full_relax"]["pack_wall_s"]}
         res[sc] = r
         json.dump(res, open(os.path.join(a.out, "results.json"), "w"), indent=1)
-    print("\n| scene | cell | method | steps | sim. time (s) | wall (s) | KE/threshold | unbalanced F/W | overlap max / mean (% d) | phi bulk | height (mm) | phi profile (bottom to top) |")
+    print("\n| scene | cell | method | steps | sim. time (s) | packing wall (s) [CPU/rank] | KE/threshold | unbalanced F/W | overlap max / mean (% d) | phi bulk | height (mm) | phi profile (bottom to top) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for sc, r in res.items():
         for k, v in r.items():
             if k == "full_settle_extrapolated":
-                print(f"| {sc} | 180 000 | settle (extrapolated: strip steps / full steps/s {v['steps_per_s']:.1f}) | {int(v['steps'])} | | **{v['wall_s']:.0f}** | | | | | | |")
+                print(f"| {sc} | 180 000 | settle (extrapolated: strip steps / {v['steps_per_s']:.1f} steps/s of the check phase) | {int(v['steps'])} | | **{v['wall_s']:.0f}** | | | | | | |")
                 continue
             s = v["stats"]
             cell = "strip 2.5 mm, 8700" if k.startswith("strip") else "180 000"
             meth = v["method"] + (f" (limited to {a.settle_time} s)" if "limited" in k else "")
             prof = " ".join(f"{x:.3f}" for x in s["phi_profile"])
-            print(f"| {sc} | {cell} | {meth} | {int(v['steps'])} | {v['sim_time_s']:.4g} | {v['pack_wall_s']:.1f} | {v['ke_ratio']:.3g} | {v['unbalanced']:.3g} | "
+            print(f"| {sc} | {cell} | {meth} | {int(v['steps'])} | {v['sim_time_s']:.4g} | {v['pack_wall_s']:.1f} [{v['cpu_per_rank_s']:.0f}] | {v['ke_ratio']:.3g} | {v['unbalanced']:.3g} | "
                   f"{s['overlap_max_pct_d']:.3f} / {s['overlap_mean_pct_d']:.4f} | {s['phi_bulk']:.4f} | {1e3 * s['height_m']:.2f} | {prof} |")
     print(f"\nload average at the end: {load()}")
 
