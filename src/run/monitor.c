@@ -82,7 +82,8 @@ PetscErrorCode GritMonitorSettle(GritSim sim, const char *what, PetscReal r, Pet
   eta        = r <= 1 ? 0 : (known ? lr / mon->conv_rate : cap);
   if (sps > 0) eta = PetscMax(eta, PetscMax(steps_min, 0) / sps);
   eta = PetscMin(eta, cap);
-  PetscCall(PetscPrintf(sim->comm, "grit: settling: %s: step %8" PetscInt_FMT "  settled measure %.3e (settled < 1, log10 %+.2f)  %s  %7.1f steps/s  ETA %s%.1f s (at most %.1f s)\n", what, dem->step, (double)r, (double)PetscLog10Real(PetscMax(r, 1e-300)), detail, (double)sps, known ? "" : ">= ", (double)eta, (double)cap));
+  if (known) PetscCall(PetscPrintf(sim->comm, "grit: settling: %s: step %8" PetscInt_FMT "  settled measure %.3e (settled < 1, log10 %+.2f)  %s  %7.1f steps/s  ETA %.1f s (at most %.1f s)\n", what, dem->step, (double)r, (double)PetscLog10Real(PetscMax(r, 1e-300)), detail, (double)sps, (double)eta, (double)cap));
+  else PetscCall(PetscPrintf(sim->comm, "grit: settling: %s: step %8" PetscInt_FMT "  settled measure %.3e (settled < 1, log10 %+.2f)  %s  %7.1f steps/s  ETA unknown: the measure is not falling (at most %.1f s)\n", what, dem->step, (double)r, (double)PetscLog10Real(PetscMax(r, 1e-300)), detail, (double)sps, (double)cap));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

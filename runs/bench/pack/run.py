@@ -46,16 +46,18 @@ def load():
 
 def grit(a, name, extra, np):
     out = os.path.join(a.out, name)
-    cmd = ["mpirun", "--oversubscribe", "-n", str(np), os.path.join(TOP, "build", "grit"), "-init_cache_dir", os.path.join(a.out, "cache"),
-           "-dem_t_final", "0", "-out_every", "1", "-out_dir", out, "-out_overwrite", "-grit_monitor", "-grit_monitor_every", "20000",
-           "-init_flip", "0", "-log_view", f":{out}.log_view"] + extra
+    # the scene first: an option given later on the command line overrides the options file
+    cmd = ["mpirun", "--oversubscribe", "-n", str(np), os.path.join(TOP, "build", "grit")] + extra + [
+        "-init_cache_dir", os.path.join(a.out, "cache"), "-dem_t_final", "0", "-out_every", "1", "-out_dir", out, "-out_overwrite",
+        "-grit_monitor", "-grit_monitor_every", "20000", "-init_flip", "0", "-log_view", f":{out}.log_view"]
     l0, t0 = load(), time.time()
     c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    p = subprocess.run(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    with open(out + ".log", "w") as log:  # written as it runs: the monitor's lines can be followed
+        p = subprocess.run(cmd, env=ENV, stdout=log, stderr=subprocess.STDOUT, text=True)
+    p.stdout = open(out + ".log").read()
     wall = time.time() - t0
     c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (c1.ru_utime + c1.ru_stime - c0.ru_utime - c0.ru_stime) / np  # per rank: about the wall time on an idle machine
-    open(out + ".log", "w").write(p.stdout)
     if p.returncode:
         print(p.stdout[-3000:])
         raise SystemExit(f"FAILED: {' '.join(cmd)}")
@@ -83,6 +85,7 @@ def main():
     ap.add_argument("--settle-time", type=float, default=0.0015, help="simulated time of the time-limited full-size settle (s)")
     ap.add_argument("--scenes", nargs="+", default=["air", "glycerol"])
     ap.add_argument("--skip-full", action="store_true", help="strips only")
+    ap.add_argument("--skip-strips", action="store_true", help="full scenes only")
     ap.add_argument("--skip-full-settle", action="store_true", help="no time-limited full-size settle (its steps/s is the same for both scenes)")
     a = ap.parse_args()
     os.makedirs(a.out, exist_ok=True)
@@ -96,15 +99,17 @@ def main():
             r["full_relax"] = grit(a, f"{sc}-full-relax", opts + ["-init_pack", "relax", "-init_cache", "0"], a.np)
             if not a.skip_full_settle:
                 r["full_settle_limited"] = grit(a, f"{sc}-full-settle-limited", opts + ["-init_pack", "settle", "-init_cache", "0", "-init_settle_time", repr(a.settle_time)], a.np)
-        r["strip_settle"] = grit(a, f"{sc}-strip-settle", strip + ["-init_pack", "settle"], a.strip_np)
-        r["strip_relax"] = grit(a, f"{sc}-strip-relax", strip + ["-init_pack", "relax"], a.strip_np)
-        if not a.skip_full:
+        if not a.skip_strips:
+            r["strip_settle"] = grit(a, f"{sc}-strip-settle", strip + ["-init_pack", "settle"], a.strip_np)
+            r["strip_relax"] = grit(a, f"{sc}-strip-relax", strip + ["-init_pack", "relax"], a.strip_np)
+        if not a.skip_full and not a.skip_strips:
             # settle's cost per step on the dense packing: relax's check phase is settle's dynamics at the scene's step
             sps = 500 / r["full_relax"]["check_time_s"]
             r["full_settle_extrapolated"] = {"steps_per_s": sps, "steps": r["strip_settle"]["steps"], "wall_s": r["strip_settle"]["steps"] / sps,
                                              "relax_steps_strip_over_full": r["strip_relax"]["steps"] / r["full_relax"]["steps"],
                                              "relax_steps_per_s": r["full_relax"]["steps"] / r["full_relax"]["pack_wall_s"]}
         res[sc] = r
+        json.dump(res, open(os.path.join(a.out, "results.json"), "w"), indent=1)
         json.dump(res, open(os.path.join(a.out, "results.json"), "w"), indent=1)
     print("\n| scene | cell | method | steps | sim. time (s) | packing wall (s) [CPU/rank] | KE/threshold | unbalanced F/W | overlap max / mean (% d) | phi bulk | height (mm) | phi profile (bottom to top) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
