@@ -265,7 +265,8 @@ def case_pack(args):
       fractions within phi sqrt(3) d / (2 H) (the fraction that moves the height by a row), each
       of 3 slabs of the profile within twice that (a third of the grains: sqrt(3) x the noise);
       the mean overlap (set by the weight the contacts carry) within 25 %;
-    * relax on 1 rank bit-identical to 2 ranks; relax takes fewer steps than settle."""
+    * relax on 1 rank bit-identical to 2 ranks; relax takes fewer steps than settle;
+    * cached: a second relax run reuses the packing (identical grains), settle gets its own file."""
     sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "runs", "bench", "pack"))
     from packstats import stats
     base = os.path.join(args.workdir, "pack")
@@ -306,7 +307,18 @@ def case_pack(args):
     db, _ = load(snaps(f"{base}/relax1")[0])
     for k in da:
         assert np.array_equal(da[k], db[k]), f"relax on 1 rank differs from 2 ranks in {k}"
-    print(f"pack: relax {int(r['steps'])} steps against settle {int(s['steps'])}; relax bit-identical on 1 and 2 ranks")
+    # cached as settle's: keyed by the method, reused, the same grains as made
+    i = cell.index("-init_cache")
+    cache = cell[:i] + cell[i + 2:] + ["-init_cache", "1", "-init_cache_dir", f"{base}/cache"]
+    p1 = run(args, 1, cache + ["-init_pack", "relax", "-out_dir", f"{base}/c1"])
+    p2 = run(args, 1, cache + ["-init_pack", "relax", "-out_dir", f"{base}/c2"])
+    p3 = run(args, 1, cache + ["-init_pack", "settle", "-init_settle_time", "0.001", "-out_dir", f"{base}/c3"])
+    assert "cached the settled packing" in p1.stdout and "reusing the settled packing" in p2.stdout, (p1.stdout[-1500:], p2.stdout[-1500:])
+    assert "reusing" not in p3.stdout and len(glob.glob(f"{base}/cache/packing-*.h5")) == 2, p3.stdout[-1500:]
+    dc, _ = load(snaps(f"{base}/c2")[0])
+    for k in da:
+        assert np.array_equal(da[k], dc[k]), f"the reused relax packing differs in {k}"
+    print(f"pack: relax {int(r['steps'])} steps against settle {int(s['steps'])}; relax bit-identical on 1 and 2 ranks; cached under its own key and reused")
 
 
 def case_badoptions(args):

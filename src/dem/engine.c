@@ -8,8 +8,10 @@
  *   kick:   a(t+dt) = F / m_inertial;  v(t+dt) = v(t+dt/2) + dt/2 a(t+dt)
  *
  * with the Janssen plate friction as a limiter in velocity space in both half kicks; the
- * settling mode (a dry packing on a fixed floor under an extra drag, as in the experiment),
- * the checks the guards ask for, and the engine's checkpoint state. */
+ * settling mode (a dry packing on a fixed floor under an extra drag, as in the experiment, or
+ * local damping), the pieces of a FIRE relaxation (exact power sum, velocity mixing) and a
+ * changeable contact law for packing with soft contacts, the checks the guards ask for, and
+ * the engine's checkpoint state. */
 #include "dem_impl.h"
 #include <petscviewerhdf5.h>
 #include <math.h>

@@ -1,5 +1,6 @@
 /* Initial state like the experiment (-init_): a jittered lattice settles as a
- * dry packing at the bottom, the cell is turned over (in-plane rotation by pi),
+ * dry packing at the bottom (-init_pack settle: falling under a drag; relax: FIRE from a
+ * compact lattice, soft contacts then the scene's, checked with settle's dynamics), the cell is turned over (in-plane rotation by pi),
  * grains are tagged (horizontal layers, 10 % random tracers) and released.
  * The settled, flipped packing is cached in HDF5 and reused when the
  * parameters it depends on match exactly. Every random number is a hash of
