@@ -255,6 +255,7 @@ static PetscErrorCode Relax(GritSim sim)
     const PetscReal tc = scene.tc * PetscSqrtReal(scene.k / k);
     PetscInt        n  = 0;
     PetscCall(PetscLogEventBegin(ev[ph], 0, 0, 0, 0));
+    PetscCall(GritMonitorReset(sim)); /* each phase its own rate and ETA: the measure jumps at the change of stiffness */
     dem->par = scene; /* k from the scene's values, not from a previous phase's */
     PetscCall(GritDemSetContactLaw(dem, k, tc / in->pack_spc));
     PetscCall(GritDemSetMode(dem, GRIT_DEM_SETTLE, 0));
@@ -297,6 +298,7 @@ static PetscErrorCode Relax(GritSim sim)
   dem->par = scene; /* bit for bit the scene's contact law and time step */
   dem->dt  = dt0;
   PetscCall(PetscLogEventBegin(ev[2], 0, 0, 0, 0));
+  PetscCall(GritMonitorReset(sim));
   PetscCall(GritDemSetMode(dem, GRIT_DEM_SETTLE, drag));
   PetscCall(GritDemPrime(dem));
   PetscCall(GritDemForces(dem));
