@@ -83,6 +83,11 @@ PetscErrorCode GritFluidSetUp(GritFluid fl, GritDem *dem)
   PetscCall(DMSetUp(fl->daf));
   PetscCall(DMCreateGlobalVector(fl->daf, &fl->G));
   PetscCall(DMCreateLocalVector(fl->daf, &fl->Gloc));
+  {
+    PetscInt nl;
+    PetscCall(VecGetLocalSize(fl->Gloc, &nl));
+    PetscCall(PetscCalloc1((nl / GF_NF) * GF_FP, &fl->fpack));
+  }
   PetscCall(DMCreateGlobalVector(dom->da, &fl->kmu));
   PetscCall(VecDuplicate(fl->kmu, &fl->rhs));
   PetscCall(VecDuplicate(fl->kmu, &fl->p));
@@ -101,7 +106,7 @@ static PetscErrorCode Solve(GritFluid fl, PetscReal t)
   PetscFunctionBeginUser;
   PetscCall(VecCopy(fl->p, fl->pprev));
   PetscCall(GritFluidCoefficient(fl));
-  PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  PetscCall(GritFluidFieldsToLocal(fl));
   if (fl->compress) { /* compressible: advance the TS from the last solve to t */
     PetscCall(PetscLogEventBegin(GritFluidLog.pressure, 0, 0, 0, 0));
     if (!fl->nsolves) {
@@ -130,7 +135,7 @@ static PetscErrorCode Solve(GritFluid fl, PetscReal t)
   fl->t_solve[0] = fl->t_solve[1];
   fl->t_solve[1] = t;
   PetscCall(VecStrideScatter(fl->p, GF_P, fl->G, INSERT_VALUES));
-  PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  PetscCall(GritFluidFieldsToLocal(fl));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -173,7 +178,7 @@ static PetscErrorCode DepositForSolve(GritFluid fl, GritDem *dem)
       PetscFunctionReturn(PETSC_SUCCESS);
     }
     PetscCall(VecStrideScatter(fl->p, GF_P, fl->G, INSERT_VALUES)); /* the fields the implicit deposition reads */
-    PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+    PetscCall(GritFluidFieldsToLocal(fl));
   }
   PetscCall(GritFluidScheduleNext(fl, dem));
   PetscCall(GritFluidDeposit(fl, dem, (fl->interval + (prime ? 0.5 : 0)) * dem->dt));
@@ -404,6 +409,7 @@ PetscErrorCode GritFluidDestroy(GritFluid *fl)
   PetscCall(VecDestroy(&(*fl)->pprev));
   PetscCall(VecDestroy(&(*fl)->G));
   PetscCall(VecDestroy(&(*fl)->Gloc));
+  PetscCall(PetscFree((*fl)->fpack));
   PetscCall(DMDestroy(&(*fl)->daf));
   PetscCall(PetscFree(*fl));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -543,7 +549,7 @@ static PetscErrorCode FluidLoad(void *ctx, PetscViewer v)
   for (PetscInt k = 0; k < c.nint; k++) PetscCall(PetscViewerHDF5ReadAttribute(v, "/fluid", c.iname[k], PETSC_INT, NULL, c.ival[k]));
   for (PetscInt k = 0; k < c.nreal; k++) PetscCall(PetscViewerHDF5ReadAttribute(v, "/fluid", c.rname[k], PETSC_REAL, NULL, c.rval[k]));
   fl->implicit = (PetscBool)imp;
-  PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  PetscCall(GritFluidFieldsToLocal(fl));
   if (fl->poisson) PetscCall(GritPressureSetHistory(fl->poisson, cbuild, gbuild, since, (PetscBool)built));
   if (fl->compress && fl->nsolves > 0) PetscCall(GritCompressLoad(fl->compress, v, fl->Gloc));
   PetscFunctionReturn(PETSC_SUCCESS);

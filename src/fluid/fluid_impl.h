@@ -31,6 +31,7 @@ struct _n_GritFluid {
   PetscReal         mscale;   /* the engine's inertia scaling of the run (-grain_mass_scale): inertial densities mscale (rho_m + added) */
   DM                daf;      /* box-stencil DMDA, GF_NF dof, the ownership of the pressure DMDA */
   Vec               G, Gloc;  /* node fields (global, ghosted local) */
+  PetscReal        *fpack;    /* the ghosted local fields the forces read, GF_FP per node (GritFluidFieldsToLocal) */
   Vec               kmu, rhs, p; /* kappa/mu, the Poisson rhs, the pressure: on the pressure DMDA */
   GritPressure      poisson;  /* K_T = inf: incompressible (KSP) */
   GritCompress      compress; /* K_T finite: compressible (TS) */
@@ -55,6 +56,10 @@ PetscErrorCode GritFluidScheduleNext(GritFluid, const GritDem *);   /* at a solv
 PetscErrorCode GritFluidScheduleUpdate(GritFluid, const GritDem *); /* after the solve: the change estimate */
 PetscErrorCode GritFluidExtrapolate(GritFluid, const GritDem *);    /* between solves: p extrapolated to the time of the forces */
 PetscErrorCode GritFluidRegisterEvents(void);
+/* G -> Gloc (the ghosted fields), and the compact copy the force interpolation reads: of GF_NF
+   values per node only the six it needs, in one cache line (GF_FP = 8: RS, P, KMU, AB, WX, WY) */
+enum { FP_RS, FP_P, FP_KMU, FP_AB, FP_WX, FP_WY, GF_FP = 8 };
+PetscErrorCode GritFluidFieldsToLocal(GritFluid);
 
 typedef struct {
   PetscLogEvent deposit, pressure, force;

@@ -73,6 +73,6 @@ PetscErrorCode GritFluidExtrapolate(GritFluid fl, const GritDem *dem)
   PetscCall(DMDAVecRestoreArrayRead(fl->dom->da, fl->pprev, &q));
   PetscCall(DMDAVecRestoreArrayRead(fl->dom->da, fl->p, &p));
   PetscCall(DMDAVecRestoreArrayDOF(fl->daf, fl->G, &a));
-  PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
+  PetscCall(GritFluidFieldsToLocal(fl));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
