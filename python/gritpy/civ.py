@@ -62,7 +62,7 @@ from scipy import ndimage
 
 __all__ = ["CIVResult", "civ", "civ_thesis", "civ_multipass", "normalized_median_test", "box_sum",
            "civ_vs_simulation", "angle_error", "displacement_check", "spacing_advice", "bad_fraction", "thesis_picture_size",
-           "METHODS"]
+           "pick_frame_pair", "grain_speed_percentiles", "METHODS"]
 
 #: CIV methods: the default multi-pass one and the thesis' single pass (eqs 3.1-3.7)
 METHODS = ("multipass", "thesis")
@@ -1014,6 +1014,112 @@ def displacement_check(res: CIVResult, dt: Optional[float] = None, pixel_size=No
     its followable displacement and its :func:`bad_fraction`."""
     return spacing_advice(res.dx_fa, res.dy_fa, res.params["followable"], dt, pixel_size, grain_diameter,
                           bad_fraction(res))
+
+
+# --------------------------------------------------------------------------
+# frame pair from the grains' own velocities (snapshots as camera frames)
+# --------------------------------------------------------------------------
+#: p90 displacement the automatic frame spacing aims at [grain diameters]
+TARGET_D = 2.0
+
+
+def grain_speed_percentiles(velocity, pixel_size, q: float = 90.0):
+    """(p90 of |v| [m/s], p90 of max(|v_x|/s_x, |v_y|/s_y) [px/s]) of the
+    grains' velocities (N, 2) for pixels of ``pixel_size`` (s_x, s_y) [m]:
+    how far the fastest 10 % move per second in metres and along the
+    worse axis of the square CIV search."""
+    v = np.asarray(velocity, dtype=np.float64).reshape(-1, 2)
+    v = v[np.all(np.isfinite(v), axis=1)]
+    if v.size == 0:
+        return 0.0, 0.0
+    mag = np.hypot(v[:, 0], v[:, 1])
+    axis = np.maximum(np.abs(v[:, 0]) / pixel_size[0], np.abs(v[:, 1]) / pixel_size[1])
+    return float(np.percentile(mag, q)), float(np.percentile(axis, q))
+
+
+def pick_frame_pair(times, k: int, p90_speed: float, grain_diameter: float, p90_px_speed: Optional[float] = None,
+                    followable: float = MULTIPASS_SEARCH, spacing="auto", target: float = TARGET_D,
+                    dmin: float = THESIS_DMIN, dmax: float = THESIS_DMAX) -> dict:
+    """The partner of frame ``k`` among the snapshot ``times`` for CIV.
+
+    With ``spacing`` 'auto' the partner is the later snapshot (the earlier
+    ones only when ``k`` is the last) whose time difference dt puts the
+    fastest 10 % of the grains, p90(|v|) dt, inside the thesis window
+    ``dmin``-``dmax`` diameters (closest to ``target``, 2 d, in ratio) and
+    never beyond NEAR_SEARCH (0.7) of the displacement the search follows
+    (``p90_px_speed`` dt <= 0.7 ``followable`` px per axis).  When no
+    snapshot reaches the window the nearest one is taken (the closest
+    below the window, or the next snapshot when even that is too far) and
+    a warning says which -out_interval gives the window.  A number
+    ``spacing`` [s]: the snapshot whose time difference is closest to it.
+
+    Returns a dict: a, b (the pair's indices, a < b), dt, spacing (the
+    request), p90_diameters and p90_px (predicted displacement of the
+    fastest 10 %), in_window, window_dt ([lo, hi] [s] of spacings that give
+    the window, None for grains at rest), aim_dt (spacing giving ``target``
+    within the search) and warnings (sentences)."""
+    times = np.asarray(times, dtype=np.float64)
+    n = times.size
+    if n < 2:
+        raise ValueError("CIV needs two snapshots")
+    later = np.arange(k + 1, n)
+    cand = later if later.size else np.arange(0, k)[::-1]
+    dts = np.abs(times[cand] - times[k])
+    d = p90_speed * dts / grain_diameter
+    px = (p90_px_speed or 0.0) * dts
+    ok_search = px <= NEAR_SEARCH * followable if p90_px_speed is not None else np.ones(dts.size, bool)
+    inwin = (d >= dmin) & (d <= dmax) & ok_search
+    out = dict(spacing=spacing, warnings=[], window_dt=None, aim_dt=None)
+    dt_hi = np.inf
+    if p90_speed > 0:
+        dt_lo, dt_hi = dmin * grain_diameter / p90_speed, dmax * grain_diameter / p90_speed
+        if p90_px_speed:
+            dt_hi = min(dt_hi, NEAR_SEARCH * followable / p90_px_speed)
+        aim = target * grain_diameter / p90_speed
+        out["window_dt"] = [dt_lo, dt_hi] if dt_lo <= dt_hi else None
+        out["aim_dt"] = float(min(aim, dt_hi))
+    if spacing != "auto":
+        i = int(np.argmin(np.abs(dts - float(spacing))))
+    elif inwin.any():
+        good = np.flatnonzero(inwin)
+        i = int(good[np.argmin(np.abs(np.log(d[good] / target)))])
+    elif ok_search.any() and (d[ok_search] > 0).any():
+        # none inside: the followable one nearest to the window (in ratio)
+        ok = np.flatnonzero(ok_search & (d > 0))
+        miss = np.maximum(np.log(dmin / d[ok]), np.log(d[ok] / dmax))
+        i = int(ok[np.argmin(miss)])
+    else:
+        i = 0  # even the nearest snapshot is too far: the shortest spacing there is
+    j = int(cand[i])
+    a, b = min(k, j), max(k, j)
+    out.update(a=a, b=b, dt=float(dts[i]), p90_diameters=float(d[i]), p90_px=float(px[i]),
+               in_window=bool(inwin[i]))
+    if not out["in_window"]:
+        t = _fmt_time(times[k]) if times[k] > 0 else "0"
+        if p90_speed <= 0:
+            out["warnings"].append(f"t = {t}: the grains are at rest, no frame spacing gives a displacement of "
+                                   f"{dmin}-{dmax} d")
+        elif out["window_dt"] is None:
+            out["warnings"].append(
+                f"t = {t}: the CIV search ({followable:g} px) cannot follow {dmin} d at these pixels: "
+                f"use a larger search or finer pixels")
+        else:
+            lo, hi = out["window_dt"]
+            what = (f"t = {t}: frames {_fmt_time(out['dt'])} apart move the fastest 10 % of the grains "
+                    f"{out['p90_diameters']:.2g} d ({out['p90_px']:.2g} px)")
+            if spacing != "auto":
+                what += (f", outside {dmin}-{dmax} d within the search: use --frame-spacing auto or a spacing "
+                         f"of {_fmt_time(lo)}-{_fmt_time(hi)}")
+            elif d[i] > dmax or not ok_search[i] or (d > dmax).any() or (~ok_search).any():
+                what += (f", and no snapshot after it gives {dmin}-{dmax} d within the search: the output is "
+                         f"too coarse, write snapshots with -out_interval {out['aim_dt']:.3g} "
+                         f"(at most {hi:.3g} s)")
+            else:
+                what += (f", short of {dmin}-{dmax} d even for the last snapshot: the snapshots end too soon "
+                         f"after this time; frames {_fmt_time(lo)}-{_fmt_time(hi)} apart are needed "
+                         f"(-out_interval {out['aim_dt']:.3g}, and a longer run)")
+            out["warnings"].append(what)
+    return out
 
 
 # --------------------------------------------------------------------------

@@ -133,6 +133,33 @@ def _add_civ_picture_opts(p):
                    help="anti-aliasing: draw s x s finer and average (default 4)")
 
 
+def _frame_spacing(text):
+    """--frame-spacing: 'auto' or a positive time [s]."""
+    if text == "auto":
+        return text
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be auto or a time in seconds, got {text!r}") from None
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+    return v
+
+
+FRAME_SPACING_HELP = ("time between the two snapshots of each CIV picture pair (--source civ): auto (default) picks "
+                      "per analysed time the later snapshot for which the fastest 10 %% of the grains (p90 of "
+                      "|v| dt) move 0.9-3.2 d, about 2 d, within the CIV search, and warns which -out_interval "
+                      "to use when no snapshot does; or a time in seconds (the nearest available spacing)")
+
+
+def _print_frame_pairs(pairs, prefix=""):
+    for fp in pairs or []:
+        print(f"{prefix}t = {fp['time']:.4g} s: CIV frames {fp['frame_times'][0]:.4g}-{fp['frame_times'][1]:.4g} s, "
+              f"{fp['dt'] * 1e3:.3g} ms apart, fastest 10 % move {fp['p90_diameters']:.2g} d "
+              f"({fp['p90_px']:.2g} px)" + ("" if fp["in_window"] else " (outside 0.9-3.2 d)"))
+    _warn([m for fp in pairs or [] for m in fp["warnings"]])
+
+
 def _warn(messages, prefix="warning"):
     for m in messages:
         print(f"gritpy: {prefix}: {m}", file=sys.stderr)
@@ -329,7 +356,8 @@ def _add_thesis_parsers(sub):
     _add_time_args(p, 5)
     p.add_argument("--source", choices=("grains", "grid", "civ"), default="grains",
                    help="velocity: grains binned (default), grid = /fields/grain_velocity, civ = CIV between "
-                        "camera-like pictures of consecutive snapshots")
+                        "camera-like pictures of two snapshots (see --frame-spacing)")
+    p.add_argument("--frame-spacing", type=_frame_spacing, default="auto", help=FRAME_SPACING_HELP)
     p.add_argument("--bin-diameters", type=float, default=2.5, help="bin size for --source grains (default 2.5 d)")
     p.add_argument("--zone", choices=("all", "moving"), default="all",
                    help="all: the whole field (eq. 6.1, default); moving: only the rows of moving grains")
@@ -393,6 +421,7 @@ def _add_thesis_parsers(sub):
                    help="velocity bin size in mean diameters (default 2.5)")
     p.add_argument("--source", choices=("grains", "grid", "civ"), default="grains",
                    help="velocity field of the autocorrelation (default grains)")
+    p.add_argument("--frame-spacing", type=_frame_spacing, default="auto", help=FRAME_SPACING_HELP)
     p.add_argument("--frame-interval", default="camera", help=FRAME_HELP)
     p.add_argument("--every", type=int, default=1, help="use every k-th snapshot for the mixing measures")
 
@@ -708,7 +737,8 @@ def _cmd_autocorr(a):
     from .figures import _dump, fig_autocorrelation
 
     r = fig_autocorrelation(a.directory, a.output, a.times, a.bin_diameters, source=a.source, t_start=a.t_start,
-                            t_end=a.t_end, zone=a.zone)
+                            t_end=a.t_end, zone=a.zone, frame_spacing=a.frame_spacing)
+    _print_frame_pairs(r.get("frame_pairs"))
     for t, ln in zip(r["times"], r["lines"]):
         txt = "no lines" if not ln or not np.isfinite(ln["k"]) else \
             f"C_y lines: k = {ln['k']:.4g} rad/m, spacing {ln['wavelength'] * 1e3:.3g} mm"
@@ -818,7 +848,12 @@ def _cmd_figures(a):
 
     s = make_figures(a.runs, a.output, n_lowest=a.n, pairs_m=a.m, fit_tmin=a.fit_tmin, fit_tmax=a.fit_tmax,
                      n_times=a.times, bin_diameters=a.bin_diameters, every=a.every, labels=a.labels,
-                     kind=a.kind, source=a.source, frame_interval=a.frame_interval, origin=_origin(a.origin))
+                     kind=a.kind, source=a.source, frame_interval=a.frame_interval, origin=_origin(a.origin),
+                     frame_spacing=a.frame_spacing)
+    for lab, ac in zip(s["labels"], s["autocorrelation"]):
+        if ac.get("frame_pairs"):
+            print(f"{lab}: velocity autocorrelation from CIV")
+            _print_frame_pairs(ac["frame_pairs"], "  ")
     for ex, pr in zip(s["excess"]["runs"], s["pairs"]["runs"]):
         print(ex["count_text"])
         if ex["interval_note"]:

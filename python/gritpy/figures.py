@@ -267,7 +267,7 @@ def velocity_grid(snap, bin_diameters: float = 2.5):
 
 
 def velocity_field(entries, k: int, source: str = "grains", bin_diameters: float = 2.5, civ_stride: int = 2,
-                   civ_supersample: int = 4):
+                   civ_supersample: int = 4, frame_spacing="auto", info: Optional[dict] = None):
     """Velocity field of snapshot ``k`` of a run (entries from
     :func:`gritpy.io.scan_snapshots`), row 0 at the bottom.
 
@@ -275,10 +275,13 @@ def velocity_field(entries, k: int, source: str = "grains", bin_diameters: float
     * 'grid': the simulation's node field /fields/grain_velocity (halo
       average on the 2.5 d lattice, thesis eq. 4.11);
     * 'civ': CIV (thesis eqs 3.1-3.7) between camera-like pictures of
-      snapshots k and k+1 (tracers, anti-aliased, at the thesis' pixel
-      size), displacements over the time between them; the next snapshot
-      must be one camera interval later (1 ms in air, 20 ms in
-      water/glycerol) for the grains to move the 1-6 px CIV can see.
+      snapshot k and a later one (tracers, anti-aliased, at the thesis'
+      pixel size), displacements over the time between them.  The partner
+      is picked from the grains' own velocities at k
+      (:func:`gritpy.civ.pick_frame_pair`, ``frame_spacing`` 'auto'): the
+      fastest 10 % move 0.9-3.2 d (about 2 d) and stay inside the search;
+      a number [s] takes the snapshot nearest that spacing.  The choice
+      (dt, predicted displacement, warnings) goes into ``info`` if given.
 
     Returns (ux, uy, (hx, hy), time) [m/s, m]."""
     _, t, p = entries[k]
@@ -294,22 +297,25 @@ def velocity_field(entries, k: int, source: str = "grains", bin_diameters: float
         gv = f.data["grain_velocity"]
         return gv[..., 0], gv[..., 1], tuple(float(x) for x in f.spacing), t
     if source == "civ":
-        from .civ import civ
+        from .civ import MULTIPASS_SEARCH, civ, grain_speed_percentiles, pick_frame_pair
         from .render import Camera, render_snapshot
 
-        k2 = k + 1 if k + 1 < len(entries) else k - 1
-        if k2 < 0:
-            raise ValueError("CIV needs two snapshots")
-        a, b = (k, k2) if k2 > k else (k2, k)
-        sa = read_snapshot(entries[a][2], velocity=False)
-        sb = read_snapshot(entries[b][2], velocity=False)
-        w = max(16, int(round(sa.cell_width / THESIS_PIXEL[0])))
-        hgt = max(16, int(round(sa.cell_height / THESIS_PIXEL[1])))
-        cam = Camera.for_snapshot(sa, w, hgt)
+        sk = read_snapshot(p)
+        w = max(16, int(round(sk.cell_width / THESIS_PIXEL[0])))
+        hgt = max(16, int(round(sk.cell_height / THESIS_PIXEL[1])))
+        cam = Camera.for_snapshot(sk, w, hgt)
+        v90, px90 = grain_speed_percentiles(sk.velocity, (cam.sx, cam.sy))
+        pick = pick_frame_pair([e[1] for e in entries], k, v90, sk.grain_diameter, px90, MULTIPASS_SEARCH,
+                               spacing=frame_spacing)
+        a, b = pick["a"], pick["b"]
+        sa = sk if a == k else read_snapshot(entries[a][2], velocity=False)
+        sb = sk if b == k else read_snapshot(entries[b][2], velocity=False)
         ia = render_snapshot(sa, w, hgt, "tracers", civ_supersample)
         ib = render_snapshot(sb, w, hgt, "tracers", civ_supersample)
         r = civ(ia, ib, stride=civ_stride)
         dt = entries[b][1] - entries[a][1]
+        if info is not None:
+            info.update(pick, time=t, frame_times=[entries[a][1], entries[b][1]], p90_speed=v90)
         ux = (r.dx_fa * cam.sx / dt)[::-1]
         uy = (r.dy_fa * cam.sy / dt)[::-1]
         return ux, uy, (cam.sx * civ_stride, cam.sy * civ_stride), t
@@ -369,7 +375,8 @@ def cy_line_wavenumber(C: np.ndarray, hx: float, hy: float, band: Optional[float
 
 def fig_autocorrelation(run_dir: str, out: str, n_times: int = 5, bin_diameters: float = 2.5,
                         max_lag: Optional[float] = None, label: Optional[str] = None, source: str = "grains",
-                        t_start: Optional[float] = None, t_end: Optional[float] = None, zone: str = "all") -> dict:
+                        t_start: Optional[float] = None, t_end: Optional[float] = None, zone: str = "all",
+                        frame_spacing="auto") -> dict:
     """Fig. 6.1 for one run: C_x (top row) and C_y (bottom row) of eq. 6.1 at
     ``n_times`` equal time steps (the steps of :func:`fig_sequence` with the
     same arguments), velocity from ``source`` (:func:`velocity_field`);
@@ -378,16 +385,24 @@ def fig_autocorrelation(run_dir: str, out: str, n_times: int = 5, bin_diameters:
     (only the rows of :func:`moving_rows`: in a small cell the contrast
     between the falling layer and the resting packing otherwise fills C_y
     with a horizontal band).  Returns the times and, per time, the wave
-    number and spacing of the vertical lines in C_y (:func:`cy_line_wavenumber`)."""
+    number and spacing of the vertical lines in C_y (:func:`cy_line_wavenumber`);
+    with source 'civ' also ``frame_pairs``: per time the frame pair picked
+    by ``frame_spacing`` (see :func:`velocity_field`) and its warnings."""
     plt = _plt()
     entries = scan_snapshots(run_dir)
     chosen, targets, dev = equal_time_entries(entries, n_times, t_start, t_end)
     index = {e[2]: i for i, e in enumerate(entries)}
     fig, axes = plt.subplots(2, len(chosen), figsize=(2.2 * len(chosen) + 1.0, 4.6), squeeze=False)
     res = dict(source=source, zone=zone, times=[], lines=[], max_time_deviation=dev, bin_diameters=bin_diameters)
+    if source == "civ":
+        res.update(frame_spacing=frame_spacing, frame_pairs=[])
     im = None
     for col, (_, t, p) in enumerate(chosen):
-        ux, uy, (hx, hy), _ = velocity_field(entries, index[p], source, bin_diameters)
+        info = {} if source == "civ" else None
+        ux, uy, (hx, hy), _ = velocity_field(entries, index[p], source, bin_diameters, frame_spacing=frame_spacing,
+                                             info=info)
+        if info is not None:
+            res["frame_pairs"].append(info)
         if zone == "moving":
             rows = moving_rows(ux, uy)
             if rows.any():
@@ -418,7 +433,10 @@ def fig_autocorrelation(run_dir: str, out: str, n_times: int = 5, bin_diameters:
                     for s in (-1, 1):
                         ax.axvline(s * line["wavelength"] * 100, color="k", lw=0.5, ls=":")
             if row == 0:
-                ax.set_title(f"t = {t:.3f} s", fontsize=8)
+                ttl = f"t = {t:.3f} s"
+                if info:
+                    ttl += f", frames {info['dt'] * 1e3:.3g} ms apart"
+                ax.set_title(ttl, fontsize=8 if not info else 6)
             if col == 0:
                 ax.set_ylabel(f"${name[0]}_{name[2]}$   d_y [cm]", fontsize=8)
             if row == 1:
@@ -752,10 +770,12 @@ def make_figures(run_dirs: Sequence[str], outdir: str, n_lowest=None, pairs_m=No
                  fit_tmin: Optional[float] = None, fit_tmax: Optional[float] = None,
                  n_times: int = 5, bin_diameters: float = 2.5, every: int = 1,
                  labels: Optional[Sequence[str]] = None, kind: str = "mean", source: str = "grains",
-                 frame_interval="camera", origin="release") -> dict:
+                 frame_interval="camera", origin="release", frame_spacing="auto") -> dict:
     """All the figures for the given runs into ``outdir``: sequence.png,
     settled.png, autocorr_<run>.png, spectra.png, excess_path.png,
-    pair_separation.png and figures.json (the numbers).  Counts: specs of
+    pair_separation.png and figures.json (the numbers; with ``source``
+    'civ' the frame pair of each CIV time, see :func:`velocity_field`,
+    under autocorrelation/frame_pairs).  Counts: specs of
     :func:`gritpy.mixing.scaled_count` (default the thesis' fractions)."""
     os.makedirs(outdir, exist_ok=True)
     labels = _labels(run_dirs, labels)
@@ -764,7 +784,7 @@ def make_figures(run_dirs: Sequence[str], outdir: str, n_lowest=None, pairs_m=No
     summary["settled"] = fig_settled(run_dirs, os.path.join(outdir, "settled.png"), labels=labels)
     summary["autocorrelation"] = [
         fig_autocorrelation(d, os.path.join(outdir, f"autocorr_{_safe(lab)}.png"), n_times, bin_diameters,
-                            label=lab, source=source)
+                            label=lab, source=source, frame_spacing=frame_spacing)
         for d, lab in zip(run_dirs, labels)]
     summary["spectra"] = fig_spectra(run_dirs, os.path.join(outdir, "spectra.png"), n_times, bin_diameters,
                                      labels=labels)

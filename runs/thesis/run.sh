@@ -136,6 +136,10 @@ figures() {
   local runs=() d
   for d in "$OUT"/*/; do [ -f "$d/done" ] && runs+=("${d%/}"); done
   [ ${#runs[@]} -gt 0 ] || { echo "runs/thesis: no finished run in $OUT"; return 1; }
+  # No frame-spacing option here: with --source civ, gritpy figures picks the
+  # CIV frame pair of each time from the grains' velocities itself
+  # (--frame-spacing auto is the default; 0.9-3.2 d, issue 16 item 7), prints
+  # the spacing used and warns which -out_interval to use if none fits.
   PYTHONPATH=python $PY -m gritpy figures "${runs[@]}" -o "$OUT/figures"
 }
 
