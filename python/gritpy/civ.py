@@ -1115,9 +1115,10 @@ def pick_frame_pair(times, k: int, p90_speed: float, grain_diameter: float, p90_
                          f"too coarse, write snapshots with -out_interval {out['aim_dt']:.3g} "
                          f"(at most {hi:.3g} s)")
             else:
-                what += (f", short of {dmin}-{dmax} d even for the last snapshot: the snapshots end too soon "
-                         f"after this time; frames {_fmt_time(lo)}-{_fmt_time(hi)} apart are needed "
-                         f"(-out_interval {out['aim_dt']:.3g}, and a longer run)")
+                what += (f", short of {dmin}-{dmax} d even for the furthest snapshot: the snapshots end too "
+                         f"soon after this time; frames {_fmt_time(lo)}-{_fmt_time(hi)} apart are needed, so "
+                         f"run to t >= {times[k] + lo:.3g} s (any -out_interval up to {hi - lo:.3g} s "
+                         f"gives such a pair)")
             out["warnings"].append(what)
     return out
 
