@@ -15,6 +15,7 @@ int main(int argc, char **argv)
   for (int i = 1; i + 1 < argc; i++) /* -help grit: grit's options only (PETSc's -help intro prints the help string and stops) */
     if (!strcmp(argv[i], "-help") && !strcmp(argv[i + 1], "grit")) argv[i + 1] = (char *)"intro";
   PetscCall(PetscInitialize(&argc, &argv, NULL, help));
+  PetscCall(GritOptionsWarnShadowed(PETSC_COMM_WORLD, argc, argv));
   PetscCall(GritOptionsCaptureStrictness()); /* grit checks unused options itself: */
   PetscCall(PetscPushErrorHandler(GritQuietErrorHandler, NULL)); /* no "Option left" list after an error */
   PetscCall(PetscOptionsHasHelp(NULL, &help_only));

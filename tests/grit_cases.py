@@ -170,6 +170,13 @@ def case_scenes(args):
         p = run(args, 1, ["-options_file", sc, "-grit_check"])
         assert "the scene is valid" in p.stdout, p.stdout
     print(f"scenes: {len(scenes)} options files valid")
+    # an override placed before -options_file is the file's value, and said so; after it, it wins quietly
+    small = os.path.join(top, "runs", "small.opts")
+    p = run(args, 1, ["-cell_width", "0.004", "-options_file", small, "-grit_check"])
+    assert "-cell_width 0.004 comes before -options_file" in p.stdout and "sets -cell_width 0.01" in p.stdout and "W 0.01 m" in p.stdout, p.stdout[-2000:]
+    q = run(args, 1, ["-options_file", small, "-cell_width", "0.012", "-grit_check"])
+    assert "comes before -options_file" not in q.stdout and "W 0.012 m" in q.stdout, q.stdout[-2000:]
+    print("scenes: an option before -options_file that the file also sets is warned about, naming both values")
 
 
 def case_cache(args):

@@ -405,3 +405,50 @@ PetscErrorCode GritOptionsCheckUnused(MPI_Comm comm, const char *const *only, Pe
   PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
+/* an option name, not a negative number */
+static PetscBool IsOptionName(const char *a) { return (PetscBool)(a[0] == '-' && a[1] && !(a[1] >= '0' && a[1] <= '9') && a[1] != '.'); }
+
+/* the value of option key in options file path (its last setting), if it sets it: *found */
+static void FileSetting(const char *path, const char *key, char *val, size_t len, PetscBool *found)
+{
+  FILE *f = fopen(path, "r");
+  char  line[4096];
+  *found = PETSC_FALSE;
+  if (!f) return;
+  while (fgets(line, sizeof line, f)) {
+    char *hash = strchr(line, '#'), *tok, *save = NULL;
+    if (hash) *hash = 0;
+    for (tok = strtok_r(line, " \t\r\n", &save); tok; tok = strtok_r(NULL, " \t\r\n", &save)) {
+      if (!IsOptionName(tok) || strcmp(tok, key)) continue;
+      tok = strtok_r(NULL, " \t\r\n", &save);
+      snprintf(val, len, "%s", tok && !IsOptionName(tok) ? tok : "(no value)");
+      *found = PETSC_TRUE;
+      if (!tok) break;
+    }
+  }
+  fclose(f);
+}
+
+PetscErrorCode GritOptionsWarnShadowed(MPI_Comm comm, int argc, char **argv)
+{
+  PetscMPIInt rank;
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  if (rank) PetscFunctionReturn(PETSC_SUCCESS);
+  for (int i = 1; i + 1 < argc; i++) {
+    if (strcmp(argv[i], "-options_file")) continue;
+    for (int k = 1; k < i; k++) {
+      char      val[256];
+      PetscBool found;
+      if (!IsOptionName(argv[k]) || !strcmp(argv[k], "-options_file")) continue;
+      FileSetting(argv[i + 1], argv[k], val, sizeof val, &found);
+      if (found) {
+        const char *mine = k + 1 < argc && !IsOptionName(argv[k + 1]) ? argv[k + 1] : "(no value)";
+        if (strcmp(mine, val))
+          PetscCall(PetscPrintf(PETSC_COMM_SELF, "grit: warning: %s %s comes before -options_file %s, which sets %s %s: the file's value is the one used (the later setting wins; put overrides after -options_file)\n", argv[k], mine, argv[i + 1], argv[k], val));
+      }
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -70,6 +70,9 @@ typedef enum { GRIT_STRICT_OFF, GRIT_STRICT_SOLVERS, GRIT_STRICT_ALL } GritStric
 /* main, after PetscInitialize: read -options_left and take it out of the database (grit checks the
    options itself; PETSc would list them again after every error and a successful check) */
 PetscErrorCode GritOptionsCaptureStrictness(void);
+/* main: an option on the command line before an -options_file that sets it too is overridden by
+   the file (PETSc: the later one wins); a warning names both values (rank 0 reads the files) */
+PetscErrorCode GritOptionsWarnShadowed(MPI_Comm, int argc, char **argv);
 PetscErrorCode GritOptionsGetStrictness(GritStrictness *);
 PetscErrorCode GritOptionsStrict(PetscBool *strict); /* GRIT_STRICT_ALL */
 /* an option under the prefix of one of the tables (except those in skip[], the solvers' prefixes
