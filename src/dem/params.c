@@ -26,7 +26,7 @@ static const GritOption GrainOpts[] = {
   {"-pack_height", GRIT_OPT_REAL, P(H_pack), 0, -1, "-1 (from count and cell)", 0, 0, GRIT_OPT_NOCHECK, "m", "Packing height for the static load that sets k; < 0: from the count and the cell", NULL, "< 0 (derived) or (0, cell height] m"},
   {"-gravity", GRIT_OPT_REAL, P(g), 0, 9.81, NULL, 0, INFINITY, 0, "m/s^2", "Gravitational acceleration g", NULL, NULL},
   {"-mass_scale", GRIT_OPT_REAL, P(mscale), 0, 1, "1 (off)", 1, 1e8, 0, "-", "Inertia (mass) scaling of the run (not the settling): inertial mass S m, weight and buoyancy unchanged; the contact time and time step grow by sqrt(S), the drag relaxation time by S. Valid where the grains' Stokes number stays small (printed at the first solve; docs/model.md)", NULL, NULL},
-  {"-mass_scale_st_max", GRIT_OPT_REAL, P(st_max), 0, 1e-4, NULL, 0, INFINITY, GRIT_OPT_LO_OPEN, "-", "Largest grain Stokes number S tau U / d (the scaled drag time over the time to fall one diameter) that -grain_mass_scale may reach in the packing; beyond it the run stops (1e-4: the centre-of-mass speed within 1e-3 in water/glycerol, docs/performance.md)", NULL, NULL},
+  {"-mass_scale_st_max", GRIT_OPT_REAL, P(st_max), 0, 1e-5, NULL, 0, INFINITY, GRIT_OPT_LO_OPEN, "-", "Largest grain Stokes number S tau U / d (the scaled drag time over the time to fall one diameter) that -grain_mass_scale may reach in the packing; beyond it the run stops (1e-5: in water/glycerol S = 4, St = 2.5e-5, already moved the packing's fall over 1 s by 6 %, docs/performance.md)", NULL, NULL},
 };
 #undef P
 const GritOptionTable GritCellOptions  = {"cell_", "Hele-Shaw cell", CellOpts, GRIT_NOPTS(CellOpts), NULL};
