@@ -126,7 +126,6 @@ typedef struct {
   /* derived */
   PetscReal dt, skin, rc;
   PetscReal dt_settle, dt_run; /* the time step of each mode: mass scaling lengthens the run's by sqrt(mscale) */
-  PetscReal mscale;            /* the inertia factor of the current mode (1 while settling) */
   /* state */
   GritDemMode mode;
   PetscReal   drag;    /* settling: linear drag (1/s) */

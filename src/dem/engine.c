@@ -18,6 +18,9 @@
 #include <stddef.h>
 #include <stdint.h>
 
+/* the inertia factor of the current mode: mass scaling acts in the run, not while settling */
+static inline PetscReal Inertia(const GritDem *dem) { return dem->mode == GRIT_DEM_SETTLE ? 1 : dem->par.mscale; }
+
 static const GritOption DemOpts[] = {
   {"-steps_per_contact", GRIT_OPT_REAL, offsetof(GritDem, steps_per_tc), 0, 25, NULL, 5, INFINITY, 0, "-", "Time steps per shortest contact duration t_c", NULL, ">= 5 (velocity Verlet needs a resolved contact)"},
   {"-dt", GRIT_OPT_REAL, offsetof(GritDem, dt_user), 0, 0, "0 (t_c / -dem_steps_per_contact)", 0, 0, GRIT_OPT_NOCHECK, "s", "Time step; 0: t_c / -dem_steps_per_contact", NULL, "[0, t_c/5] s"},
@@ -48,7 +51,6 @@ PetscErrorCode GritDemSetFromOptions(GritDem *dem, MPI_Comm comm, PetscReal rho_
   dem->dt_run    = dem->dt_user > 0 ? dem->dt_user : PetscSqrtReal(par->mscale) * par->tc / dem->steps_per_tc;
   dem->dt_settle = par->mscale > 1 ? par->tc / dem->steps_per_tc : dem->dt_run; /* settling keeps the grains' own inertia */
   dem->dt        = dem->dt_run;
-  dem->mscale    = par->mscale;
   dem->skin = dem->skin_d * par->d;
   dem->rc   = 2 * par->a_max + dem->skin;
   PetscCheck(dem->dt > 0 && !PetscIsInfOrNanReal(dem->dt), comm, PETSC_ERR_ARG_OUTOFRANGE, "The time step dt = %g s (t_c = %g s, -dem_steps_per_contact %g, -dem_dt %g) is not a positive finite number", (double)dem->dt, (double)par->tc, (double)dem->steps_per_tc, (double)dem->dt_user);
@@ -61,7 +63,7 @@ PetscErrorCode GritDemSetFromOptions(GritDem *dem, MPI_Comm comm, PetscReal rho_
   }
   dem->mode      = GRIT_DEM_RUN;
   dem->floor_y   = 0;
-  dem->par.cdamp = 2 * dem->par.zeta * PetscSqrtReal(dem->par.k * dem->mscale);
+  dem->par.cdamp = 2 * dem->par.zeta * PetscSqrtReal(dem->par.k * Inertia(dem));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -173,7 +175,7 @@ PetscErrorCode GritDemRebuild(GritDem *dem)
   PetscCall(PetscArraycpy(g->x0, g->re[GR_X], g->nown));
   PetscCall(PetscArraycpy(g->y0, g->re[GR_Y], g->nown));
   {
-    const PetscReal s = dem->mscale;
+    const PetscReal s = Inertia(dem);
     for (PetscInt i = 0; i < g->nown; i++) g->minv[i] = 1 / (s * g->re[GR_M][i]); /* added mass overwrites it every step */
   }
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -349,9 +351,8 @@ PetscErrorCode GritDemSetMode(GritDem *dem, GritDemMode mode, PetscReal drag)
   dem->floor_y = FloorVelocity(dem) * dem->t;
   /* mass scaling acts in the run only: the settling keeps the grains' inertia and time step (the
      next GritDemPrime rebuilds the inverse masses and the pair damping) */
-  dem->mscale     = mode == GRIT_DEM_SETTLE ? 1 : dem->par.mscale;
-  dem->dt         = mode == GRIT_DEM_SETTLE ? dem->dt_settle : dem->dt_run;
-  dem->par.cdamp  = 2 * dem->par.zeta * PetscSqrtReal(dem->par.k * dem->mscale);
+  dem->dt        = mode == GRIT_DEM_SETTLE ? dem->dt_settle : dem->dt_run;
+  dem->par.cdamp = 2 * dem->par.zeta * PetscSqrtReal(dem->par.k * Inertia(dem));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -370,7 +371,7 @@ PetscErrorCode GritDemSetContactLaw(GritDem *dem, PetscReal k, PetscReal dt)
   PetscCheck(k > 0 && dt > 0, dem->comm, PETSC_ERR_ARG_OUTOFRANGE, "Contact law k = %g N/m, dt = %g s: both must be positive", (double)k, (double)dt);
   p->tc    = p->tc * PetscSqrtReal(p->k / k); /* t_c scales as 1/sqrt(k) at fixed zeta */
   p->k     = k;
-  p->cdamp = 2 * p->zeta * PetscSqrtReal(k);
+  p->cdamp = 2 * p->zeta * PetscSqrtReal(k * Inertia(dem));
   dem->dt  = dt; /* the caller primes next (GritDemPrime rebuilds the lists: the cached dashpot coefficients) */
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -759,10 +760,6 @@ static PetscErrorCode DemLoad(void *ctx, PetscViewer v)
 PetscErrorCode GritDemStateModule(GritDem *dem, GritStateModule *m)
 {
   PetscFunctionBeginUser;
-  m->name        = "grains";
-  m->fingerprint = DemFingerprint;
-  m->save        = DemSave;
-  m->load        = DemLoad;
-  m->ctx         = dem;
+  PetscCall(GritStateModuleSet(m, "grains", DemFingerprint, DemSave, DemLoad, dem));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -106,7 +106,7 @@ static PetscErrorCode Solve(GritFluid fl, PetscReal t)
   PetscFunctionBeginUser;
   PetscCall(VecCopy(fl->p, fl->pprev));
   PetscCall(GritFluidCoefficient(fl));
-  PetscCall(GritFluidFieldsToLocal(fl));
+  PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc)); /* the deposited fields the solvers read (the forces' copy follows the solve) */
   if (fl->compress) { /* compressible: advance the TS from the last solve to t */
     PetscCall(PetscLogEventBegin(GritFluidLog.pressure, 0, 0, 0, 0));
     if (!fl->nsolves) {
@@ -178,7 +178,7 @@ static PetscErrorCode DepositForSolve(GritFluid fl, GritDem *dem)
       PetscFunctionReturn(PETSC_SUCCESS);
     }
     PetscCall(VecStrideScatter(fl->p, GF_P, fl->G, INSERT_VALUES)); /* the fields the implicit deposition reads */
-    PetscCall(GritFluidFieldsToLocal(fl));
+    PetscCall(DMGlobalToLocal(fl->daf, fl->G, INSERT_VALUES, fl->Gloc));
   }
   PetscCall(GritFluidScheduleNext(fl, dem));
   PetscCall(GritFluidDeposit(fl, dem, (fl->interval + (prime ? 0.5 : 0)) * dem->dt));
@@ -569,11 +569,7 @@ PetscErrorCode GritFluidCheckpointable(GritFluid fl, PetscBool *exact, char *why
 PetscErrorCode GritFluidStateModule(GritFluid fl, GritStateModule *m)
 {
   PetscFunctionBeginUser;
-  m->name        = "fluid";
-  m->fingerprint = FluidFingerprint;
-  m->save        = FluidSave;
-  m->load        = FluidLoad;
-  m->ctx         = fl;
+  PetscCall(GritStateModuleSet(m, "fluid", FluidFingerprint, FluidSave, FluidLoad, fl));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -462,11 +462,7 @@ static PetscErrorCode OutputLoad(void *ctx, PetscViewer v)
 PetscErrorCode GritOutputStateModule(GritOutput *out, GritStateModule *m)
 {
   PetscFunctionBeginUser;
-  m->name        = "output";
-  m->fingerprint = NULL;
-  m->save        = OutputSave;
-  m->load        = OutputLoad;
-  m->ctx         = out;
+  PetscCall(GritStateModuleSet(m, "output", NULL, OutputSave, OutputLoad, out));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -474,10 +474,6 @@ static PetscErrorCode InitFingerprint(void *ctx, GritFingerprint *fp)
 PetscErrorCode GritInitStateModule(GritInit *in, GritStateModule *m)
 {
   PetscFunctionBeginUser;
-  m->name        = "init";
-  m->fingerprint = InitFingerprint;
-  m->save        = NULL;
-  m->load        = NULL;
-  m->ctx         = in;
+  PetscCall(GritStateModuleSet(m, "init", InitFingerprint, NULL, NULL, in));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

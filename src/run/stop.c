@@ -114,10 +114,6 @@ static PetscErrorCode StopLoad(void *ctx, PetscViewer v)
 PetscErrorCode GritStopStateModule(GritStop *st, GritStateModule *m)
 {
   PetscFunctionBeginUser;
-  m->name        = "stop";
-  m->fingerprint = NULL;
-  m->save        = StopSave;
-  m->load        = StopLoad;
-  m->ctx         = st;
+  PetscCall(GritStateModuleSet(m, "stop", NULL, StopSave, StopLoad, st));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -1,4 +1,5 @@
-/* The scene fingerprint of a checkpoint: what a restart must not change, collected from every module. */
+/* The scene fingerprint of a checkpoint: what a restart must not change, collected from every module;
+ * and the description of a module's checkpoint state. */
 #include "util.h"
 
 PetscErrorCode GritFingerprintAdd(GritFingerprint *fp, const char *key, const char *label, PetscReal v)
@@ -9,5 +10,16 @@ PetscErrorCode GritFingerprintAdd(GritFingerprint *fp, const char *key, const ch
   fp->it[fp->n].label = label;
   fp->it[fp->n].v     = v;
   fp->n++;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritStateModuleSet(GritStateModule *m, const char *name, PetscErrorCode (*fingerprint)(void *, GritFingerprint *), PetscErrorCode (*save)(void *, PetscViewer), PetscErrorCode (*load)(void *, PetscViewer), void *ctx)
+{
+  PetscFunctionBeginUser;
+  m->name        = name;
+  m->fingerprint = fingerprint;
+  m->save        = save;
+  m->load        = load;
+  m->ctx         = ctx;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

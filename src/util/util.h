@@ -152,3 +152,4 @@ typedef struct {
   PetscErrorCode (*load)(void *, PetscViewer);           /* collective; the state exactly as saved (NULL: nothing) */
   void *ctx;
 } GritStateModule;
+PetscErrorCode GritStateModuleSet(GritStateModule *, const char *name, PetscErrorCode (*fingerprint)(void *, GritFingerprint *), PetscErrorCode (*save)(void *, PetscViewer), PetscErrorCode (*load)(void *, PetscViewer), void *ctx);
