@@ -295,6 +295,52 @@ static PetscErrorCode VanishingRhs(PetscInt *fails)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The sub-grid drag (-fluid_subgrid_drag, docs/model.md "Sub-grid drag") on the band: the grains
+ * move in x with +v0, -v0 alternating along each row (two grains per cell), a motion whose
+ * deposited mean velocity and rate of change of deposited area vanish at every node, so the
+ * pressure cannot see it. The drag must relax it as the continuous law, v = +-v0 exp(-t/tau)
+ * (exactly: the engine integrates each half kick exactly), at tau = 10 dt and at tau = dt/100
+ * (gone after one step), while the band falls as the implicit coupling's plug (the mean is
+ * untouched: PlugLaw runs with it too). Interior grains (6 columns, 3 cells, from the walls, where
+ * the pattern is not balanced on the half control volumes and drives a grid-scale flow of 4e-3
+ * v0 that decays to 1.5e-5 v0 three cells in and grows over the steps; 20 rows from the band's edges); bound 1e-3 v0 +
+ * 1e-3 v0 e^(-t/tau), against a deviation of up to 0.86 v0 without the drag. */
+static PetscErrorCode SubgridRelax(PetscReal ratio, PetscInt nsteps, PetscInt *fails)
+{
+  GritSim         sim;
+  Band            b;
+  PetscReal       mu, worst = 0;
+  const PetscReal v0 = 1e-6;
+  PetscFunctionBeginUser;
+  PetscCall(BandSim("implicit", 0, 1, &sim, &b));
+  mu = sim->dem.par.rho_m * b.kappa * b.rs / (ratio * b.dt);
+  PetscCall(GritSimDestroy(&sim));
+  PetscCall(BandSim("implicit", mu, 1, &sim, &b));
+  PetscCheck(sim->fl->subgrid == GRIT_SUBGRID_AUTO, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "the default -fluid_subgrid_drag is auto");
+  {
+    GritGrains *g = &sim->dem.gr;
+    for (PetscInt i = 0; i < g->nown; i++) g->re[GR_VX][i] = (g->in[GI_ID][i] % 2 ? -v0 : v0);
+  }
+  PetscCall(GritSimPrime(sim));
+  for (PetscInt n = 1; n <= nsteps; n++) {
+    const GritGrains *g      = &sim->dem.gr;
+    const PetscReal   expect = v0 * PetscExpReal(-n * b.dt / (ratio * b.dt));
+    PetscReal         dev    = 0;
+    PetscCall(GritSimStep(sim));
+    for (PetscInt i = 0; i < g->nown; i++) {
+      const PetscInt row = g->in[GI_ID][i] / b.nx, col = g->in[GI_ID][i] % b.nx;
+      if (row < 20 || row > b.ny - 21 || col < 6 || col > b.nx - 7) continue;
+      dev = PetscMax(dev, PetscAbsReal(PetscAbsReal(g->re[GR_VX][i]) - expect) / (1e-3 * v0 + 1e-3 * expect));
+    }
+    PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &dev, 1, MPIU_REAL, MPIU_MAX, PETSC_COMM_WORLD));
+    worst = PetscMax(worst, dev);
+  }
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "sub-grid drag: alternating motion within the cells at tau = %g dt (mu = %.4g Pa s), %" PetscInt_FMT " steps: largest deviation from v0 exp(-t/tau) %.2f of the bound (1e-3 v0 + 1e-3 v0 exp(-t/tau)), sub-grid drag %s\n", (double)ratio, (double)mu, nsteps, (double)worst, sim->dem.subgrid ? "on" : "OFF"));
+  if (!(worst <= 1) || !sim->dem.subgrid) (*fails)++;
+  PetscCall(GritSimDestroy(&sim));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 int main(int argc, char **argv)
 {
   PetscInt fails = 0;
@@ -307,6 +353,8 @@ int main(int argc, char **argv)
   PetscCall(PlugLaw(0, 1.0, 1, 20, &fails)); /* mu = 1 Pa s (pure glycerol is 1.4) */
   PetscCall(PlugLaw(0.5, 0, 100, 30, &fails)); /* mass scale 100: tau = 100 tau_0 = dt / 2, dt = 10 dt_0 */
   PetscCall(AutoSwitch(&fails));
+  PetscCall(SubgridRelax(10, 20, &fails));  /* tau = 10 dt */
+  PetscCall(SubgridRelax(0.01, 3, &fails)); /* tau = dt / 100: gone after one step */
   PetscCall(Invalid(&fails));
   PetscCall(VanishingRhs(&fails));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s\n", fails ? "FAILED" : "PASSED"));

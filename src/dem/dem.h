@@ -54,8 +54,13 @@ typedef struct {
   PetscReal *re[GR_NREAL];
   PetscInt  *in[GI_NINT];
   /* transient, not migrated: forces, positions at the last rebuild, inverse inertial mass
-     (1/m, or 1/(m + added fluid mass)), plate-friction cap (N) */
+     (1/m, or 1/(m + added fluid mass)), plate-friction cap (N); the sub-grid drag of the fluid
+     over a half kick h (written by the fluid forces, read by the next half kicks): the factor
+     E = exp(-h/tau) of the velocity, the weight c = (1 - E) tau (s) of the acceleration, and the
+     grid's mean grain velocity u (m/s) and acceleration ab (m/s^2) at the grain; the velocity
+     relative to the mean relaxes, the mean is kicked: v <- E v + c a + (1 - E) u + (h - c) ab */
   PetscReal *fx, *fy, *x0, *y0, *minv, *fcap;
+  PetscReal *sge, *sgc, *sgux, *sguy, *sgax, *sgay;
 } GritGrains;
 
 PetscErrorCode GritGrainsReserve(GritGrains *, PetscInt);
@@ -135,6 +140,7 @@ typedef struct {
   PetscReal   t;        /* simulated time (s) */
   PetscReal   t_forces; /* time of the positions the forces are evaluated at: t after GritDemPrime, t + dt after GritDemDrift */
   PetscInt    step;
+  PetscBool   subgrid; /* the half kicks apply the sub-grid drag of gr.sge ... gr.sguy (set by the fluid forces of each step) */
 } GritDem;
 
 /* result of a scan over the owned grains (collective): every -guard_every steps */

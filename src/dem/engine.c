@@ -196,34 +196,51 @@ static inline __attribute__((always_inline)) void Limit(PetscReal *vx, PetscReal
   *vy *= f;
 }
 
-static inline __attribute__((always_inline)) void FinalKickKernel(GritGrains *g, PetscReal hdt, const int FR)
+/* One half kick h of velocity v by acceleration a: v + h a; with the sub-grid drag (SG) the velocity
+ * relative to the grid's mean grain velocity u relaxes on the drag time tau while the mean is
+ * kicked by the mean acceleration ab: the exact solution over h of dv'/dt = a - ab - v'/tau,
+ * v' = v - u, du/dt = ab, with a and ab held, v <- E v + c a + (1 - E) u + (h - c) ab (E, c, u, ab of
+ * the grain from the fluid forces; du is the mean's change since the deposit, 0 at the final kick):
+ * the plain kick for tau >> h or v = u, the mean plus tau a' for tau << h (overdamped). */
+static inline __attribute__((always_inline)) void HalfKick(const GritGrains *g, PetscInt i, PetscReal hdt, PetscReal ax, PetscReal ay, PetscReal du, PetscReal *vx, PetscReal *vy, const int SG)
+{
+  if (SG) {
+    const PetscReal E = g->sge[i], c = g->sgc[i], abx = g->sgax[i], aby = g->sgay[i];
+    *vx = E * *vx + c * ax + (1 - E) * (g->sgux[i] + du * abx) + (hdt - c) * abx;
+    *vy = E * *vy + c * ay + (1 - E) * (g->sguy[i] + du * aby) + (hdt - c) * aby;
+  } else {
+    *vx += hdt * ax;
+    *vy += hdt * ay;
+  }
+}
+
+static inline __attribute__((always_inline)) void FinalKickKernel(GritGrains *g, PetscReal hdt, const int FR, const int SG)
 {
   const PetscReal *minv = g->minv, *fx = g->fx, *fy = g->fy, *fc = g->fcap;
   PetscReal       *vx = g->re[GR_VX], *vy = g->re[GR_VY], *ax = g->re[GR_AX], *ay = g->re[GR_AY];
   for (PetscInt i = 0; i < g->nown; i++) {
     ax[i] = fx[i] * minv[i];
     ay[i] = fy[i] * minv[i];
-    vx[i] += hdt * ax[i];
-    vy[i] += hdt * ay[i];
+    HalfKick(g, i, hdt, ax[i], ay[i], 0, &vx[i], &vy[i], SG);
     if (FR) Limit(&vx[i], &vy[i], hdt * fc[i] * minv[i]);
   }
 }
 
 /* First half kick, drift, predicted velocity; returns the largest squared displacement since the last rebuild. */
-static inline __attribute__((always_inline)) PetscReal KickDriftKernel(GritGrains *g, PetscReal dt, const int FR)
+static inline __attribute__((always_inline)) PetscReal KickDriftKernel(GritGrains *g, PetscReal dt, const int FR, const int SG)
 {
   const PetscReal  hdt = 0.5 * dt;
   PetscReal       *x = g->re[GR_X], *y = g->re[GR_Y], *vx = g->re[GR_VX], *vy = g->re[GR_VY], *vpx = g->re[GR_VPX], *vpy = g->re[GR_VPY];
   const PetscReal *ax = g->re[GR_AX], *ay = g->re[GR_AY], *x0 = g->x0, *y0 = g->y0, *fc = g->fcap, *minv = g->minv;
   PetscReal        maxd2 = 0;
   for (PetscInt i = 0; i < g->nown; i++) {
-    vx[i] += hdt * ax[i];
-    vy[i] += hdt * ay[i];
+    HalfKick(g, i, hdt, ax[i], ay[i], hdt, &vx[i], &vy[i], SG); /* the mean was kicked once since the deposit */
     if (FR) Limit(&vx[i], &vy[i], hdt * fc[i] * minv[i]);
     x[i] += dt * vx[i];
     y[i] += dt * vy[i];
-    vpx[i] = vx[i] + hdt * ax[i];
-    vpy[i] = vy[i] + hdt * ay[i];
+    vpx[i] = vx[i];
+    vpy[i] = vy[i];
+    HalfKick(g, i, hdt, ax[i], ay[i], dt, &vpx[i], &vpy[i], SG); /* twice */
     if (FR) Limit(&vpx[i], &vpy[i], hdt * fc[i] * minv[i]);
     {
       const PetscReal dx = x[i] - x0[i], dy = y[i] - y0[i], d2 = dx * dx + dy * dy;
@@ -265,7 +282,8 @@ PetscErrorCode GritDemDrift(GritDem *dem, GritStatus *st)
   PetscFunctionBeginUser;
   *st = GRIT_STATUS_OK;
   PetscCall(PetscLogEventBegin(GritDemLog.integrate, 0, 0, 0, 0));
-  maxd2 = PlateOn(dem) ? KickDriftKernel(g, dem->dt, 1) : KickDriftKernel(g, dem->dt, 0);
+  if (dem->subgrid) maxd2 = PlateOn(dem) ? KickDriftKernel(g, dem->dt, 1, 1) : KickDriftKernel(g, dem->dt, 0, 1);
+  else maxd2 = PlateOn(dem) ? KickDriftKernel(g, dem->dt, 1, 0) : KickDriftKernel(g, dem->dt, 0, 0);
   PetscCall(PetscLogEventEnd(GritDemLog.integrate, 0, 0, 0, 0));
   if (maxd2 != maxd2) maxd2 = (PetscReal)INFINITY; /* MPI_MAX of a NaN may differ between ranks; of Inf it does not */
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &maxd2, 1, MPIU_REAL, MPIU_MAX, dem->comm));
@@ -324,8 +342,13 @@ PetscErrorCode GritDemKick(GritDem *dem)
 {
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(GritDemLog.integrate, 0, 0, 0, 0));
-  if (PlateOn(dem)) FinalKickKernel(&dem->gr, 0.5 * dem->dt, 1);
-  else FinalKickKernel(&dem->gr, 0.5 * dem->dt, 0);
+  if (dem->subgrid) {
+    if (PlateOn(dem)) FinalKickKernel(&dem->gr, 0.5 * dem->dt, 1, 1);
+    else FinalKickKernel(&dem->gr, 0.5 * dem->dt, 0, 1);
+  } else {
+    if (PlateOn(dem)) FinalKickKernel(&dem->gr, 0.5 * dem->dt, 1, 0);
+    else FinalKickKernel(&dem->gr, 0.5 * dem->dt, 0, 0);
+  }
   PetscCall(PetscLogEventEnd(GritDemLog.integrate, 0, 0, 0, 0));
   dem->t += dem->dt;
   dem->step++;
@@ -640,8 +663,11 @@ static PetscErrorCode DemFingerprint(void *ctx, GritFingerprint *fp)
 }
 
 #define NSAVED 4
-static const char *const SavedNames[NSAVED] = {"inverse_inertial_mass", "friction_cap", "x_rebuild", "y_rebuild"};
+#define NSUBGRID 6
+static const char *const SavedNames[NSAVED]     = {"inverse_inertial_mass", "friction_cap", "x_rebuild", "y_rebuild"};
+static const char *const SubgridNames[NSUBGRID] = {"subgrid_factor", "subgrid_weight", "subgrid_mean_vx", "subgrid_mean_vy", "subgrid_mean_ax", "subgrid_mean_ay"};
 static PetscReal        *Saved(GritGrains *g, PetscInt k) { return k == 0 ? g->minv : k == 1 ? g->fcap : k == 2 ? g->x0 : g->y0; }
+static PetscReal        *Subgrid(GritGrains *g, PetscInt k) { return k == 0 ? g->sge : k == 1 ? g->sgc : k == 2 ? g->sgux : k == 3 ? g->sguy : k == 4 ? g->sgax : g->sgay; }
 
 static PetscErrorCode WriteIdVec(GritDem *dem, PetscViewer v, const char *name, const PetscReal *c)
 {
@@ -673,7 +699,13 @@ static PetscErrorCode DemSave(void *ctx, PetscViewer v)
     PetscCall(PetscFree(r));
   }
   for (PetscInt k = 0; k < NSAVED; k++) PetscCall(WriteIdVec(dem, v, SavedNames[k], Saved(g, k)));
+  if (dem->subgrid)
+    for (PetscInt k = 0; k < NSUBGRID; k++) PetscCall(WriteIdVec(dem, v, SubgridNames[k], Subgrid(g, k)));
   PetscCall(PetscViewerHDF5PopGroup(v));
+  {
+    const PetscInt sg = dem->subgrid;
+    PetscCall(PetscViewerHDF5WriteAttribute(v, "/grains", "subgrid", PETSC_INT, &sg));
+  }
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/grains", "time", PETSC_REAL, &dem->t));
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/grains", "step", PETSC_INT, &dem->step));
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/grains", "floor_y", PETSC_REAL, &dem->floor_y));
@@ -710,8 +742,9 @@ static PetscErrorCode DemLoad(void *ctx, PetscViewer v)
   GritGrains    *g   = &dem->gr;
   const PetscInt N = dem->par.N, size = dem->dom.size, rank = dem->dom.rank;
   const PetscInt nloc = N / size + (rank < N % size ? 1 : 0);
-  Vec            cur[2], saved[NSAVED], x;
-  PetscInt       nbuilds;
+  Vec            cur[2], saved[NSAVED], sub[NSUBGRID], x;
+  PetscInt       nbuilds, sg = 0;
+  PetscBool      has;
   PetscReal      maxov;
   PetscFunctionBeginUser;
   PetscCheck(g->nown == 0, dem->comm, PETSC_ERR_ORDER, "A checkpoint is loaded into an empty grain store");
@@ -731,6 +764,13 @@ static PetscErrorCode DemLoad(void *ctx, PetscViewer v)
   }
   for (PetscInt k = 0; k < NSAVED; k++) PetscCall(LoadShare(dem, v, SavedNames[k], nloc, &saved[k]));
   PetscCall(PetscViewerHDF5PopGroup(v));
+  PetscCall(PetscViewerHDF5HasAttribute(v, "/grains", "subgrid", &has));
+  if (has) PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "subgrid", PETSC_INT, NULL, &sg));
+  if (sg) {
+    PetscCall(PetscViewerHDF5PushGroup(v, "/grains"));
+    for (PetscInt k = 0; k < NSUBGRID; k++) PetscCall(LoadShare(dem, v, SubgridNames[k], nloc, &sub[k]));
+    PetscCall(PetscViewerHDF5PopGroup(v));
+  }
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "time", PETSC_REAL, NULL, &dem->t));
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "step", PETSC_INT, NULL, &dem->step));
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "floor_y", PETSC_REAL, NULL, &dem->floor_y));
@@ -749,6 +789,11 @@ static PetscErrorCode DemLoad(void *ctx, PetscViewer v)
   PetscCall(GritGrainsFromIdOrder(dem, cur[1], 1, g->re[GR_Y], NULL));
   PetscCall(GritGrainsFromIdOrder(dem, saved[0], 1, g->minv, NULL));
   PetscCall(GritGrainsFromIdOrder(dem, saved[1], 1, g->fcap, NULL));
+  dem->subgrid = (PetscBool)(sg != 0); /* the sub-grid drag the next half kick reads (the fluid forces wrote it) */
+  for (PetscInt k = 0; k < (sg ? NSUBGRID : 0); k++) {
+    PetscCall(GritGrainsFromIdOrder(dem, sub[k], 1, Subgrid(g, k), NULL));
+    PetscCall(VecDestroy(&sub[k]));
+  }
   PetscCall(GritDomainGhostsRefresh(&dem->dom, g));
   dem->ct->nbuilds = nbuilds;
   dem->ct->maxov   = maxov;

@@ -46,6 +46,12 @@ PetscErrorCode GritGrainsReserve(GritGrains *g, PetscInt n)
   PetscCall(GrowReal(&g->minv, keep, cap));
   PetscCall(GrowReal(&g->fcap, keep, cap));
   PetscCall(GrowReal(&g->y0, keep, cap));
+  PetscCall(GrowReal(&g->sge, keep, cap));
+  PetscCall(GrowReal(&g->sgc, keep, cap));
+  PetscCall(GrowReal(&g->sgux, keep, cap));
+  PetscCall(GrowReal(&g->sguy, keep, cap));
+  PetscCall(GrowReal(&g->sgax, keep, cap));
+  PetscCall(GrowReal(&g->sgay, keep, cap));
   g->cap = cap;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -88,6 +94,12 @@ PetscErrorCode GritGrainsDestroy(GritGrains *g)
   PetscCall(PetscFree(g->minv));
   PetscCall(PetscFree(g->fcap));
   PetscCall(PetscFree(g->y0));
+  PetscCall(PetscFree(g->sge));
+  PetscCall(PetscFree(g->sgc));
+  PetscCall(PetscFree(g->sgux));
+  PetscCall(PetscFree(g->sguy));
+  PetscCall(PetscFree(g->sgax));
+  PetscCall(PetscFree(g->sgay));
   g->nown = g->nghost = g->cap = 0;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -8,6 +8,7 @@
 
 static const char *const FluidModels[] = {"none", "darcy", NULL};
 static const char *const Couplings[]   = {"auto", "implicit", "explicit", NULL};
+static const char *const Subgrids[]    = {"auto", "on", "off", NULL};
 
 #define F(m) offsetof(struct _n_GritFluid, m)
 static const GritOption FluidOpts[] = {
@@ -27,6 +28,7 @@ static const GritOption FluidOpts[] = {
   {"-coupling", GRIT_OPT_ENUM, F(coupling), 0, 0, NULL, 0, 0, 0, "-", "Drag coupling: explicit (the pressure of the grain velocities at the solve, held; needs the interval below twice the drag time), implicit (the pressure of the grain velocities at the end of the solve interval; stable at any viscosity), auto (at each solve: explicit while the smallest drag time is at least dt, else implicit; explicit when compressible)", Couplings, "auto, implicit (incompressible only), explicit"},
   {"-solve_tol", GRIT_OPT_REAL, F(solve_tol), 0, 0, "0 (every -fluid_solve_every steps)", 0, 1, 0, "-", "Solve when the pressure is estimated to change by this fraction of its range since the last solve (from the change between the last two solves), within the other two limits; 0: every -fluid_solve_every steps, capped by the drag time", NULL, NULL},
   {"-extrapolate", GRIT_OPT_BOOL, F(extrapolate), 0, 0, NULL, 0, 0, 0, "-", "Between solves, extrapolate the pressure linearly in time from the last two solves (where the drag is not stiff) instead of holding it", NULL, NULL},
+  {"-subgrid_drag", GRIT_OPT_ENUM, F(subgrid), 0, 0, NULL, 0, 0, 0, "-", "Drag of each grain's velocity relative to the grid's grain velocity at it, on the grain's drag time rho_m kappa rho_s / mu, integrated exactly over each half kick: the part of the Darcy drag the grid does not resolve (motions within a cell that leave the deposited fields unchanged); on, off, or auto (on with the implicit coupling, where the drag time is below dt)", Subgrids, "auto, on, off"},
   {"-solve_tau_fraction", GRIT_OPT_REAL, F(tau_frac), 0, 1, NULL, 0, 2, GRIT_OPT_LO_OPEN, "-", "Solve at least every this fraction of the smallest drag relaxation time rho_m kappa rho_s / mu (at least every step): the explicit coupling's stability limit is 2, the implicit coupling's accuracy needs it too (docs/model.md, \"Implicit drag\")", NULL, NULL},
 };
 #undef F
@@ -87,6 +89,11 @@ PetscErrorCode GritFluidSetUp(GritFluid fl, GritDem *dem)
     PetscInt nl;
     PetscCall(VecGetLocalSize(fl->Gloc, &nl));
     PetscCall(PetscCalloc1((nl / GF_NF) * GF_FP, &fl->fpack));
+  }
+  if (fl->subgrid != GRIT_SUBGRID_OFF) { /* the sub-grid drag's grain velocity and acceleration fields, deposited every step */
+    PetscCall(DMDACreateCompatibleDMDA(fl->daf, SG_NF, &fl->dasg));
+    PetscCall(DMCreateGlobalVector(fl->dasg, &fl->Gsg));
+    PetscCall(DMCreateLocalVector(fl->dasg, &fl->Lsg));
   }
   PetscCall(DMCreateGlobalVector(dom->da, &fl->kmu));
   PetscCall(VecDuplicate(fl->kmu, &fl->rhs));
@@ -391,7 +398,7 @@ PetscErrorCode GritFluidView(GritFluid fl, PetscViewer v)
   PetscCall(PetscViewerASCIIPrintf(v, " and every %g of the drag relaxation time", (double)fl->tau_frac));
   if (fl->coupling == GRIT_COUPLING_AUTO) PetscCall(PetscViewerASCIIPrintf(v, " (auto: explicit while the drag time is at least dt, else implicit)"));
   if (fl->solve_tol > 0) PetscCall(PetscViewerASCIIPrintf(v, ", when the pressure changes by %g of its range", (double)fl->solve_tol));
-  PetscCall(PetscViewerASCIIPrintf(v, "%s\n", fl->extrapolate ? "; extrapolated between solves" : ""));
+  PetscCall(PetscViewerASCIIPrintf(v, "%s; sub-grid drag %s\n", fl->extrapolate ? "; extrapolated between solves" : "", Subgrids[fl->subgrid]));
   if (fl->compress) PetscCall(GritCompressView(fl->compress, v));
   else PetscCall(GritPressureView(fl->poisson, v));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -411,6 +418,9 @@ PetscErrorCode GritFluidDestroy(GritFluid *fl)
   PetscCall(VecDestroy(&(*fl)->Gloc));
   PetscCall(PetscFree((*fl)->fpack));
   PetscCall(DMDestroy(&(*fl)->daf));
+  PetscCall(VecDestroy(&(*fl)->Gsg));
+  PetscCall(VecDestroy(&(*fl)->Lsg));
+  PetscCall(DMDestroy(&(*fl)->dasg));
   PetscCall(PetscFree(*fl));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -443,6 +453,7 @@ static PetscErrorCode FluidFingerprint(void *ctx, GritFingerprint *fp)
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_coupling", "-fluid_coupling (auto 0, implicit 1, explicit 2)", fl->coupling));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_solve_tol", "-fluid_solve_tol", fl->solve_tol));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_extrapolate", "-fluid_extrapolate", fl->extrapolate));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_subgrid_drag", "-fluid_subgrid_drag (auto 0, on 1, off 2)", fl->subgrid));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_bulk_modulus", "-fluid_bulk_modulus (Pa; inf: incompressible)", fl->K_T < PETSC_INFINITY ? fl->K_T : -1));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -6,6 +6,7 @@
 #include "compress.h"
 
 typedef enum { GRIT_COUPLING_AUTO, GRIT_COUPLING_IMPLICIT, GRIT_COUPLING_EXPLICIT } GritCoupling;
+typedef enum { GRIT_SUBGRID_AUTO, GRIT_SUBGRID_ON, GRIT_SUBGRID_OFF } GritSubgrid;
 
 struct _n_GritFluid {
   MPI_Comm comm;
@@ -24,6 +25,7 @@ struct _n_GritFluid {
   PetscInt  coupling;       /* GritCoupling */
   PetscReal solve_tol;      /* relative change of the pressure per interval the schedule allows; 0: fixed interval */
   PetscBool extrapolate;    /* the pressure between solves extrapolated linearly in time */
+  PetscInt  subgrid;        /* GritSubgrid: the drag of a grain's velocity relative to the grid's grain velocity */
   PetscBool on, implicit;   /* implicit: the coupling of the current (last) solve */
   /* grid (borrowed from the engine) and fields */
   const GritDomain *dom;
@@ -31,6 +33,8 @@ struct _n_GritFluid {
   PetscReal         mscale;   /* the engine's inertia scaling of the run (-grain_mass_scale): inertial densities mscale (rho_m + added) */
   DM                daf;      /* box-stencil DMDA, GF_NF dof, the ownership of the pressure DMDA */
   Vec               G, Gloc;  /* node fields (global, ghosted local) */
+  DM                dasg;       /* -fluid_subgrid_drag: SG_NF dof (the weight sum V, V v, V a) on the ownership of daf */
+  Vec               Gsg, Lsg;   /* its global and ghosted local fields */
   PetscReal        *fpack;    /* the ghosted local fields the forces read, GF_FP per node (GritFluidFieldsToLocal) */
   Vec               kmu, rhs, p; /* kappa/mu, the Poisson rhs, the pressure: on the pressure DMDA */
   GritPressure      poisson;  /* K_T = inf: incompressible (KSP) */
@@ -51,14 +55,17 @@ PetscErrorCode GritFluidDeposit(GritFluid, const GritDem *, PetscReal Delta);
 PetscErrorCode GritFluidPoissonRHS(GritFluid);
 PetscErrorCode GritFluidCoefficient(GritFluid);
 PetscErrorCode GritFluidForces(GritFluid, GritDem *);
+PetscBool      GritFluidSubgridOn(GritFluid);                  /* the sub-grid drag acts at this solve's coupling */
+PetscErrorCode GritFluidSubgridPrime(GritFluid, GritDem *);     /* its per-grain factors for the next half kicks (the engine checkpoints them) */
 PetscBool      GritFluidSolveDue(GritFluid, const GritDem *);
 PetscErrorCode GritFluidScheduleNext(GritFluid, const GritDem *);   /* at a solve, before it: the interval to the next one */
 PetscErrorCode GritFluidScheduleUpdate(GritFluid, const GritDem *); /* after the solve: the change estimate */
 PetscErrorCode GritFluidExtrapolate(GritFluid, const GritDem *);    /* between solves: p extrapolated to the time of the forces */
 PetscErrorCode GritFluidRegisterEvents(void);
 /* G -> Gloc (the ghosted fields), and the compact copy the force interpolation reads: of GF_NF
-   values per node only the six it needs, in one cache line (GF_FP = 8: RS, P, KMU, AB, WX, WY) */
-enum { FP_RS, FP_P, FP_KMU, FP_AB, FP_WX, FP_WY, GF_FP = 8 };
+   values per node only the eight it needs, in one cache line (GF_FP = 8: RS, P, KMU, AB, WX, WY, UX, UY) */
+enum { SG_V, SG_UX, SG_UY, SG_AX, SG_AY, SG_NF };
+enum { FP_RS, FP_P, FP_KMU, FP_AB, FP_WX, FP_WY, FP_UX, FP_UY, GF_FP = 8 };
 PetscErrorCode GritFluidFieldsToLocal(GritFluid);
 
 typedef struct {

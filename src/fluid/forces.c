@@ -6,6 +6,7 @@
  *   added mass           m + rho_f phi V_p / rs_c (the inverse inertial mass minv)
  * PF/PD/AM are compile-time constants at each call: no option branch in the grain loop. */
 #include "fluid_impl.h"
+#include <math.h>
 
 PetscErrorCode GritFluidFieldsToLocal(GritFluid fl)
 {
@@ -25,6 +26,8 @@ PetscErrorCode GritFluidFieldsToLocal(GritFluid fl)
     o[FP_AB]             = PetscRealPart(n[GF_AB]);
     o[FP_WX]             = PetscRealPart(n[GF_WX]);
     o[FP_WY]             = PetscRealPart(n[GF_WY]);
+    o[FP_UX]             = PetscRealPart(n[GF_UX]);
+    o[FP_UY]             = PetscRealPart(n[GF_UY]);
   }
   PetscCall(VecRestoreArrayRead(fl->Gloc, &a));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -72,6 +75,107 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The sub-grid drag (docs/model.md, "Sub-grid drag"): the Darcy drag on a grain is (m/tau)(v_f - v)
+ * at the grain; the pressure force carries its part (m/tau)(v_f - u) at the grid's grain velocity
+ * u, and motions within a cell that leave the deposited fields unchanged feel nothing. This is
+ * the rest, (m/tau)(u - v), on the grain's drag time tau = S rho_e kappa rho_s,c / mu as the
+ * deposition computes it. Each step, once the forces are complete, the grains' volume-weighted
+ * mean velocity u (of the half-step velocities the final kick starts from) and mean acceleration
+ * ab are deposited on the nodes and interpolated back (the bilinear weights of every other
+ * field); the engine integrates the relative velocity exactly over each half kick and kicks the
+ * mean with ab, so a uniform motion is untouched and only the motion within a cell relaxes. */
+static PetscErrorCode SubgridKernel(GritFluid fl, GritGrains *g, PetscReal hdt)
+{
+  const GritDomain *dom = fl->dom;
+  const PetscReal  *a = fl->fpack;
+  PetscScalar    ***q;
+  const PetscScalar *ql;
+  PetscInt          gxs, gys, gxm, xs, ys, xm, ym;
+  const PetscReal   ihx = 1 / dom->hx, ihy = 1 / dom->hy, h = fl->h, rf = fl->added_mass ? fl->rho_f : 0, rsmin = fl->rs_min, rsmax = fl->rs_max, ms = fl->mscale, rm = fl->rho_m;
+  const PetscReal  *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R], *vx = g->re[GR_VX], *vy = g->re[GR_VY], *fx = g->fx, *fy = g->fy, *minv = g->minv;
+  PetscFunctionBeginUser;
+  PetscCall(DMDAGetGhostCorners(fl->daf, &gxs, &gys, NULL, &gxm, NULL, NULL));
+  PetscCall(VecSet(fl->Lsg, 0));
+  PetscCall(DMDAVecGetArrayDOF(fl->dasg, fl->Lsg, &q));
+  for (PetscInt p = 0; p < g->nown; p++) {
+    PetscInt        i, j;
+    PetscReal       tx, ty;
+    const PetscReal V = PETSC_PI * r[p] * r[p] * h, ax = fx[p] * minv[p], ay = fy[p] * minv[p];
+    GritGridCell(x[p], y[p], ihx, ihy, dom->Mx, dom->My, &i, &j, &tx, &ty);
+    {
+      const PetscReal w[4]  = {(1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty};
+      const PetscInt  ii[4] = {i, i + 1, i, i + 1}, jj[4] = {j, j, j + 1, j + 1};
+      for (PetscInt k = 0; k < 4; k++) {
+        PetscScalar    *n  = q[jj[k]][ii[k]];
+        const PetscReal wv = w[k] * V;
+        n[SG_V] += wv;
+        n[SG_UX] += wv * vx[p];
+        n[SG_UY] += wv * vy[p];
+        n[SG_AX] += wv * ax;
+        n[SG_AY] += wv * ay;
+      }
+    }
+  }
+  PetscCall(DMDAVecRestoreArrayDOF(fl->dasg, fl->Lsg, &q));
+  PetscCall(VecSet(fl->Gsg, 0));
+  PetscCall(DMLocalToGlobal(fl->dasg, fl->Lsg, ADD_VALUES, fl->Gsg));
+  PetscCall(DMDAGetCorners(fl->dasg, &xs, &ys, NULL, &xm, &ym, NULL));
+  PetscCall(DMDAVecGetArrayDOF(fl->dasg, fl->Gsg, &q));
+  for (PetscInt j = ys; j < ys + ym; j++)
+    for (PetscInt i = xs; i < xs + xm; i++) {
+      PetscScalar    *n  = q[j][i];
+      const PetscReal iv = PetscRealPart(n[SG_V]) > 0 ? 1 / PetscRealPart(n[SG_V]) : 0;
+      for (PetscInt k = SG_UX; k < SG_NF; k++) n[k] *= iv;
+    }
+  PetscCall(DMDAVecRestoreArrayDOF(fl->dasg, fl->Gsg, &q));
+  PetscCall(DMGlobalToLocal(fl->dasg, fl->Gsg, INSERT_VALUES, fl->Lsg));
+  PetscCall(VecGetArrayRead(fl->Lsg, &ql));
+  for (PetscInt p = 0; p < g->nown; p++) {
+    PetscInt  i, j;
+    PetscReal tx, ty;
+    GritGridCell(x[p], y[p], ihx, ihy, dom->Mx, dom->My, &i, &j, &tx, &ty);
+    {
+      const PetscInt     o   = (j - gys) * gxm + (i - gxs);
+      const PetscReal   *n00 = a + GF_FP * o, *n10 = n00 + GF_FP, *n01 = n00 + GF_FP * gxm, *n11 = n01 + GF_FP;
+      const PetscScalar *m00 = ql + SG_NF * o, *m10 = m00 + SG_NF, *m01 = m00 + SG_NF * gxm, *m11 = m01 + SG_NF;
+      const PetscReal    w00 = (1 - tx) * (1 - ty), w10 = tx * (1 - ty), w01 = (1 - tx) * ty, w11 = tx * ty;
+      const PetscReal    rs  = w00 * n00[FP_RS] + w10 * n10[FP_RS] + w01 * n01[FP_RS] + w11 * n11[FP_RS];
+      const PetscReal    kmu = w00 * n00[FP_KMU] + w10 * n10[FP_KMU] + w01 * n01[FP_KMU] + w11 * n11[FP_KMU];
+      const PetscReal    rsf = PetscMax(rs, rsmin), phi = 1 - PetscMin(rs, rsmax);
+      const PetscReal    tau = ms * (rm + rf * phi / rsf) * kmu * rsf, xi = hdt / tau;
+      g->sge[p]  = PetscExpReal(-xi);
+      g->sgc[p]  = xi > 1e-12 ? -expm1(-xi) * tau : hdt;
+      g->sgux[p] = PetscRealPart(w00 * m00[SG_UX] + w10 * m10[SG_UX] + w01 * m01[SG_UX] + w11 * m11[SG_UX]);
+      g->sguy[p] = PetscRealPart(w00 * m00[SG_UY] + w10 * m10[SG_UY] + w01 * m01[SG_UY] + w11 * m11[SG_UY]);
+      g->sgax[p] = PetscRealPart(w00 * m00[SG_AX] + w10 * m10[SG_AX] + w01 * m01[SG_AX] + w11 * m11[SG_AX]);
+      g->sgay[p] = PetscRealPart(w00 * m00[SG_AY] + w10 * m10[SG_AY] + w01 * m01[SG_AY] + w11 * m11[SG_AY]);
+    }
+  }
+  PetscCall(VecRestoreArrayRead(fl->Lsg, &ql));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscBool GritFluidSubgridOn(GritFluid fl) { return (PetscBool)(fl->on && (fl->subgrid == GRIT_SUBGRID_ON || (fl->subgrid == GRIT_SUBGRID_AUTO && fl->implicit))); }
+
+/* the sub-grid drag of the grains for the next two half kicks (each step, and after a restart) */
+PetscErrorCode GritFluidSubgridPrime(GritFluid fl, GritDem *dem)
+{
+  PetscFunctionBeginUser;
+  dem->subgrid = (PetscBool)(GritFluidSubgridOn(fl) && dem->mode == GRIT_DEM_RUN);
+  if (dem->subgrid) {
+    GritGrains *g = &dem->gr;
+    PetscCall(SubgridKernel(fl, g, 0.5 * dem->dt));
+    if (dem->t_forces == dem->t) { /* at t0 no final kick follows: the next half kick's mean is the deposited one */
+      const PetscReal h = 0.5 * dem->dt;
+      for (PetscInt p = 0; p < g->nown; p++) {
+        g->sgux[p] -= h * g->sgax[p];
+        g->sguy[p] -= h * g->sgay[p];
+      }
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode GritFluidForces(GritFluid fl, GritDem *dem)
 {
   const int   pf = fl->pressure_force, pd = fl->plate_drag, am = fl->added_mass;
@@ -85,6 +189,7 @@ PetscErrorCode GritFluidForces(GritFluid fl, GritDem *dem)
   else if (!pf && pd && !am) PetscCall(ForcesKernel(fl, g, 0, 1, 0));
   else if (!pf && pd && am) PetscCall(ForcesKernel(fl, g, 0, 1, 1));
   else if (!pf && !pd && am) PetscCall(ForcesKernel(fl, g, 0, 0, 1));
+  PetscCall(GritFluidSubgridPrime(fl, dem));
   PetscCall(PetscLogEventEnd(GritFluidLog.force, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
