@@ -55,7 +55,7 @@ PetscErrorCode GritFluidDeposit(GritFluid, const GritDem *, PetscReal Delta);
 PetscErrorCode GritFluidPoissonRHS(GritFluid);
 PetscErrorCode GritFluidCoefficient(GritFluid);
 PetscErrorCode GritFluidForces(GritFluid, GritDem *);
-PetscBool      GritFluidSubgridOn(GritFluid);                  /* the sub-grid drag acts at this solve's coupling */
+PetscBool      GritFluidSubgridOn(GritFluid, const GritDem *);                  /* the sub-grid drag acts at this solve's coupling */
 PetscErrorCode GritFluidSubgridPrime(GritFluid, GritDem *);     /* its per-grain factors for the next half kicks (the engine checkpoints them) */
 PetscBool      GritFluidSolveDue(GritFluid, const GritDem *);
 PetscErrorCode GritFluidScheduleNext(GritFluid, const GritDem *);   /* at a solve, before it: the interval to the next one */

@@ -155,13 +155,18 @@ static PetscErrorCode SubgridKernel(GritFluid fl, GritGrains *g, PetscReal hdt)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscBool GritFluidSubgridOn(GritFluid fl) { return (PetscBool)(fl->on && (fl->subgrid == GRIT_SUBGRID_ON || (fl->subgrid == GRIT_SUBGRID_AUTO && fl->implicit))); }
+/* auto: with the implicit coupling, and not with plate friction: the friction limiter acts on each
+   grain's whole velocity after the kick, the mean kick of the sub-grid drag gives a grain its
+   cell's mean acceleration, and the two together made the small glycerol scene's packing rise
+   (measured at 10 Pa s: -7.3e-7 m/s against -2.4e-7 without the drag and +2.2e-8 for the plug;
+   docs/performance.md, stress test) */
+PetscBool GritFluidSubgridOn(GritFluid fl, const GritDem *dem) { return (PetscBool)(fl->on && (fl->subgrid == GRIT_SUBGRID_ON || (fl->subgrid == GRIT_SUBGRID_AUTO && fl->implicit && !dem->pl.on))); }
 
 /* the sub-grid drag of the grains for the next two half kicks (each step, and after a restart) */
 PetscErrorCode GritFluidSubgridPrime(GritFluid fl, GritDem *dem)
 {
   PetscFunctionBeginUser;
-  dem->subgrid = (PetscBool)(GritFluidSubgridOn(fl) && dem->mode == GRIT_DEM_RUN);
+  dem->subgrid = (PetscBool)(GritFluidSubgridOn(fl, dem) && dem->mode == GRIT_DEM_RUN);
   if (dem->subgrid) {
     GritGrains *g = &dem->gr;
     PetscCall(SubgridKernel(fl, g, 0.5 * dem->dt));
