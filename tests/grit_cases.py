@@ -510,17 +510,19 @@ def case_restart(args):
     p = run(args, 1, rel_opts(base) + ["-out_dir", f"{base}/bad", "-grit_restart", f"{base}/bad-version.h5"], expect_ok=False)
     assert p.returncode != 0 and "grit version" in p.stdout, p.stdout[-2000:]
     print("restart: a snapshot and a checkpoint of another grit version are refused")
-    # the implicit coupling (mu = 1 Pa s: every solve implicit), the preconditioner of the coupled
+    # the implicit coupling (mu = 1 Pa s: every solve implicit) with the sub-grid drag (its per-grain
+    # factors and means the next half kick reads are in the checkpoint), the preconditioner of the coupled
     # operator reused over 10 solves and the checkpoint between two builds: the restart rebuilds it
     # from the saved coefficient and coupling, bit for bit
-    imp = ["-fluid_viscosity", "1", "-pressure_reuse_pc", "10", "-checkpoint_every", "105", "-checkpoint_keep", "10"]
+    imp = ["-fluid_viscosity", "1", "-pressure_reuse_pc", "10", "-checkpoint_every", "105", "-checkpoint_keep", "10", "-fluid_subgrid_drag", "on"]
     run(args, 2, rel_opts(base, 500) + imp + ["-out_dir", f"{base}/imp"])
     p = run(args, 2, rel_opts(base, 500) + imp + ["-out_dir", f"{base}/imp_r", "-grit_restart", f"{base}/imp/checkpoints/ckpt_000000105.h5"])
     with h5py.File(f"{base}/imp/checkpoints/ckpt_000000105.h5") as f:
         assert f["fluid"].attrs["pressure_pc_coupled"] == 1 and f["fluid"].attrs["implicit"] == 1, dict(f["fluid"].attrs)
+        assert f["grains"].attrs["subgrid"] == 1 and "subgrid_mean_vx" in f["grains"], "the sub-grid drag's per-grain state is saved"
     worst = restart_diff(f"{base}/imp", f"{base}/imp_r", 105)
     assert all(v == 0 for v in worst.values()), f"implicit coupling: restart must be bit-identical: {worst}"
-    print(f"restart: implicit coupling (mu = 1 Pa s, coupled preconditioner reused over 10 solves), checkpoint at step 105 continued bit for bit")
+    print(f"restart: implicit coupling with the sub-grid drag (mu = 1 Pa s, coupled preconditioner reused over 10 solves), checkpoint at step 105 continued bit for bit")
 
 
 def case_restart_compressible(args):
