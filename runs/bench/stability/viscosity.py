@@ -118,6 +118,7 @@ def main():
     ap.add_argument("--scenes", nargs="*", default=["runs/glycerol-small.opts", "runs/small.opts"])
     ap.add_argument("--mus", nargs="*", type=float, default=[10.0 ** e for e in range(-6, 5)])
     ap.add_argument("--json", default=None)
+    ap.add_argument("--extra", default="", help="more grit options for every run, e.g. \"-fluid_subgrid_drag on\" (after the scene's)")
     a = ap.parse_args()
     cache = a.cache or os.path.join(a.work, "cache")
     rows, ok_all, within_all = [], True, True
@@ -128,7 +129,7 @@ def main():
             shutil.rmtree(run, ignore_errors=True)
             cmd = (["mpiexec", "-n", str(a.ranks)] if a.ranks > 1 else []) + [a.grit, "-options_file", os.path.join(TOP, sc),
                    "-fluid_viscosity", repr(mu), "-dem_t_final", repr(a.T), "-out_interval", repr(a.T / 2),
-                   "-out_dir", run, "-init_cache_dir", cache, "-grit_monitor", "-grit_monitor_every", "1000000"]
+                   "-out_dir", run, "-init_cache_dir", cache, "-grit_monitor", "-grit_monitor_every", "1000000"] + a.extra.split()
             t0 = time.time()
             p = subprocess.run(cmd, env=ENV, cwd=TOP, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
             wall = time.time() - t0
