@@ -342,13 +342,10 @@ PetscErrorCode GritDemKick(GritDem *dem)
 {
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(GritDemLog.integrate, 0, 0, 0, 0));
-  if (dem->subgrid) {
-    if (PlateOn(dem)) FinalKickKernel(&dem->gr, 0.5 * dem->dt, 1, 1);
-    else FinalKickKernel(&dem->gr, 0.5 * dem->dt, 0, 1);
-  } else {
-    if (PlateOn(dem)) FinalKickKernel(&dem->gr, 0.5 * dem->dt, 1, 0);
-    else FinalKickKernel(&dem->gr, 0.5 * dem->dt, 0, 0);
-  }
+  if (dem->subgrid && PlateOn(dem)) FinalKickKernel(&dem->gr, 0.5 * dem->dt, 1, 1);
+  else if (dem->subgrid) FinalKickKernel(&dem->gr, 0.5 * dem->dt, 0, 1);
+  else if (PlateOn(dem)) FinalKickKernel(&dem->gr, 0.5 * dem->dt, 1, 0);
+  else FinalKickKernel(&dem->gr, 0.5 * dem->dt, 0, 0);
   PetscCall(PetscLogEventEnd(GritDemLog.integrate, 0, 0, 0, 0));
   dem->t += dem->dt;
   dem->step++;

@@ -55,17 +55,15 @@ PetscErrorCode GritFluidDeposit(GritFluid, const GritDem *, PetscReal Delta);
 PetscErrorCode GritFluidPoissonRHS(GritFluid);
 PetscErrorCode GritFluidCoefficient(GritFluid);
 PetscErrorCode GritFluidForces(GritFluid, GritDem *);
-PetscBool      GritFluidSubgridOn(GritFluid, const GritDem *);                  /* the sub-grid drag acts at this solve's coupling */
-PetscErrorCode GritFluidSubgridPrime(GritFluid, GritDem *);     /* its per-grain factors for the next half kicks (the engine checkpoints them) */
 PetscBool      GritFluidSolveDue(GritFluid, const GritDem *);
 PetscErrorCode GritFluidScheduleNext(GritFluid, const GritDem *);   /* at a solve, before it: the interval to the next one */
 PetscErrorCode GritFluidScheduleUpdate(GritFluid, const GritDem *); /* after the solve: the change estimate */
 PetscErrorCode GritFluidExtrapolate(GritFluid, const GritDem *);    /* between solves: p extrapolated to the time of the forces */
 PetscErrorCode GritFluidRegisterEvents(void);
 /* G -> Gloc (the ghosted fields), and the compact copy the force interpolation reads: of GF_NF
-   values per node only the eight it needs, in one cache line (GF_FP = 8: RS, P, KMU, AB, WX, WY, UX, UY) */
+   values per node only the six it needs, in one cache line (GF_FP = 8: RS, P, KMU, AB, WX, WY) */
 enum { SG_V, SG_UX, SG_UY, SG_AX, SG_AY, SG_NF };
-enum { FP_RS, FP_P, FP_KMU, FP_AB, FP_WX, FP_WY, FP_UX, FP_UY, GF_FP = 8 };
+enum { FP_RS, FP_P, FP_KMU, FP_AB, FP_WX, FP_WY, GF_FP = 8 };
 PetscErrorCode GritFluidFieldsToLocal(GritFluid);
 
 typedef struct {

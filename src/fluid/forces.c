@@ -26,8 +26,6 @@ PetscErrorCode GritFluidFieldsToLocal(GritFluid fl)
     o[FP_AB]             = PetscRealPart(n[GF_AB]);
     o[FP_WX]             = PetscRealPart(n[GF_WX]);
     o[FP_WY]             = PetscRealPart(n[GF_WY]);
-    o[FP_UX]             = PetscRealPart(n[GF_UX]);
-    o[FP_UY]             = PetscRealPart(n[GF_UY]);
   }
   PetscCall(VecRestoreArrayRead(fl->Gloc, &a));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -83,8 +81,10 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
  * mean velocity u (of the half-step velocities the final kick starts from) and mean acceleration
  * ab are deposited on the nodes and interpolated back (the bilinear weights of every other
  * field); the engine integrates the relative velocity exactly over each half kick and kicks the
- * mean with ab, so a uniform motion is untouched and only the motion within a cell relaxes. */
-static PetscErrorCode SubgridKernel(GritFluid fl, GritGrains *g, PetscReal hdt)
+ * mean with ab, so a uniform motion is untouched and only the motion within a cell relaxes.
+ * ushift: the mean is stored as u - ushift ab, for the engine's first half kick, which assumes a
+ * final kick since the deposit (h) and at t0 has none (so there ushift = h). */
+static PetscErrorCode SubgridKernel(GritFluid fl, GritGrains *g, PetscReal hdt, PetscReal ushift)
 {
   const GritDomain *dom = fl->dom;
   const PetscReal  *a = fl->fpack;
@@ -145,10 +145,10 @@ static PetscErrorCode SubgridKernel(GritFluid fl, GritGrains *g, PetscReal hdt)
       const PetscReal    tau = ms * (rm + rf * phi / rsf) * kmu * rsf, xi = hdt / tau;
       g->sge[p]  = PetscExpReal(-xi);
       g->sgc[p]  = xi > 1e-12 ? -expm1(-xi) * tau : hdt;
-      g->sgux[p] = PetscRealPart(w00 * m00[SG_UX] + w10 * m10[SG_UX] + w01 * m01[SG_UX] + w11 * m11[SG_UX]);
-      g->sguy[p] = PetscRealPart(w00 * m00[SG_UY] + w10 * m10[SG_UY] + w01 * m01[SG_UY] + w11 * m11[SG_UY]);
       g->sgax[p] = PetscRealPart(w00 * m00[SG_AX] + w10 * m10[SG_AX] + w01 * m01[SG_AX] + w11 * m11[SG_AX]);
       g->sgay[p] = PetscRealPart(w00 * m00[SG_AY] + w10 * m10[SG_AY] + w01 * m01[SG_AY] + w11 * m11[SG_AY]);
+      g->sgux[p] = PetscRealPart(w00 * m00[SG_UX] + w10 * m10[SG_UX] + w01 * m01[SG_UX] + w11 * m11[SG_UX]) - ushift * g->sgax[p];
+      g->sguy[p] = PetscRealPart(w00 * m00[SG_UY] + w10 * m10[SG_UY] + w01 * m01[SG_UY] + w11 * m11[SG_UY]) - ushift * g->sgay[p];
     }
   }
   PetscCall(VecRestoreArrayRead(fl->Lsg, &ql));
@@ -160,24 +160,14 @@ static PetscErrorCode SubgridKernel(GritFluid fl, GritGrains *g, PetscReal hdt)
    cell's mean acceleration, and the two together made the small glycerol scene's packing rise
    (measured at 10 Pa s: -7.3e-7 m/s against -2.4e-7 without the drag and +2.2e-8 for the plug;
    docs/performance.md, stress test) */
-PetscBool GritFluidSubgridOn(GritFluid fl, const GritDem *dem) { return (PetscBool)(fl->on && (fl->subgrid == GRIT_SUBGRID_ON || (fl->subgrid == GRIT_SUBGRID_AUTO && fl->implicit && !dem->pl.on))); }
+static PetscBool SubgridOn(GritFluid fl, const GritDem *dem) { return (PetscBool)(fl->on && (fl->subgrid == GRIT_SUBGRID_ON || (fl->subgrid == GRIT_SUBGRID_AUTO && fl->implicit && !dem->pl.on))); }
 
-/* the sub-grid drag of the grains for the next two half kicks (each step, and after a restart) */
-PetscErrorCode GritFluidSubgridPrime(GritFluid fl, GritDem *dem)
+/* the sub-grid drag of the grains for the next half kicks (each step; a restart reads them from the checkpoint) */
+static PetscErrorCode SubgridPrime(GritFluid fl, GritDem *dem)
 {
   PetscFunctionBeginUser;
-  dem->subgrid = (PetscBool)(GritFluidSubgridOn(fl, dem) && dem->mode == GRIT_DEM_RUN);
-  if (dem->subgrid) {
-    GritGrains *g = &dem->gr;
-    PetscCall(SubgridKernel(fl, g, 0.5 * dem->dt));
-    if (dem->t_forces == dem->t) { /* at t0 no final kick follows: the next half kick's mean is the deposited one */
-      const PetscReal h = 0.5 * dem->dt;
-      for (PetscInt p = 0; p < g->nown; p++) {
-        g->sgux[p] -= h * g->sgax[p];
-        g->sguy[p] -= h * g->sgay[p];
-      }
-    }
-  }
+  dem->subgrid = (PetscBool)(SubgridOn(fl, dem) && dem->mode == GRIT_DEM_RUN);
+  if (dem->subgrid) PetscCall(SubgridKernel(fl, &dem->gr, 0.5 * dem->dt, dem->t_forces == dem->t ? 0.5 * dem->dt : 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -194,7 +184,7 @@ PetscErrorCode GritFluidForces(GritFluid fl, GritDem *dem)
   else if (!pf && pd && !am) PetscCall(ForcesKernel(fl, g, 0, 1, 0));
   else if (!pf && pd && am) PetscCall(ForcesKernel(fl, g, 0, 1, 1));
   else if (!pf && !pd && am) PetscCall(ForcesKernel(fl, g, 0, 0, 1));
-  PetscCall(GritFluidSubgridPrime(fl, dem));
+  PetscCall(SubgridPrime(fl, dem));
   PetscCall(PetscLogEventEnd(GritFluidLog.force, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
