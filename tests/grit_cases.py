@@ -523,6 +523,16 @@ def case_restart(args):
     worst = restart_diff(f"{base}/imp", f"{base}/imp_r", 105)
     assert all(v == 0 for v in worst.values()), f"implicit coupling: restart must be bit-identical: {worst}"
     print(f"restart: implicit coupling with the sub-grid drag (mu = 1 Pa s, coupled preconditioner reused over 10 solves), checkpoint at step 105 continued bit for bit")
+    # the fluid forces held between solves (-fluid_hold_forces): a checkpoint between two solves
+    # (step 105 of an interval of 5 or 10) saves the held forces, and the restart adds them
+    hold = ["-fluid_hold_forces", "-checkpoint_every", "105", "-checkpoint_keep", "10"]
+    run(args, 2, rel_opts(base, 500) + hold + ["-out_dir", f"{base}/hold"])
+    run(args, 2, rel_opts(base, 500) + hold + ["-out_dir", f"{base}/hold_r", "-grit_restart", f"{base}/hold/checkpoints/ckpt_000000105.h5"])
+    with h5py.File(f"{base}/hold/checkpoints/ckpt_000000105.h5") as f:
+        assert f["grains"].attrs["held_fluid_forces"] == 1 and "held_fluid_force_x" in f["grains"], "the held fluid forces are saved"
+    worst = restart_diff(f"{base}/hold", f"{base}/hold_r", 105)
+    assert all(v == 0 for v in worst.values()), f"held fluid forces: restart must be bit-identical: {worst}"
+    print("restart: fluid forces held between solves, checkpoint at step 105 (between two solves) continued bit for bit")
 
 
 def case_restart_compressible(args):

@@ -58,9 +58,11 @@ typedef struct {
      over a half kick h (written by the fluid forces, read by the next half kicks): the factor
      E = exp(-h/tau) of the velocity, the weight c = (1 - E) tau (s) of the acceleration, and the
      grid's mean grain velocity u (m/s) and acceleration ab (m/s^2) at the grain; the velocity
-     relative to the mean relaxes, the mean is kicked: v <- E v + c a + (1 - E) u + (h - c) ab */
+     relative to the mean relaxes, the mean is kicked: v <- E v + c a + (1 - E) u + (h - c) ab;
+     the fluid force held between refreshes (-fluid_hold_forces, N) */
   PetscReal *fx, *fy, *x0, *y0, *minv, *fcap;
   PetscReal *sge, *sgc, *sgux, *sguy, *sgax, *sgay;
+  PetscReal *ffx, *ffy;
 } GritGrains;
 
 PetscErrorCode GritGrainsReserve(GritGrains *, PetscInt);
@@ -141,6 +143,8 @@ typedef struct {
   PetscReal   t_forces; /* time of the positions the forces are evaluated at: t after GritDemPrime, t + dt after GritDemDrift */
   PetscInt    step;
   PetscBool   subgrid; /* the half kicks apply the sub-grid drag of gr.sge ... gr.sguy (set by the fluid forces of each step) */
+  PetscBool   held;    /* gr.ffx, gr.ffy hold the fluid forces for the grains' current order and the fluid's current fields:
+                          the fluid sets it when it fills them, a rebuild (grains migrated, reordered) and a new pressure clear it */
 } GritDem;
 
 /* result of a scan over the owned grains (collective): every -guard_every steps */

@@ -174,6 +174,7 @@ PetscErrorCode GritDemRebuild(GritDem *dem)
   PetscCall(GritContactBuildList(dem->ct, &dem->par, g, dem->skin));
   PetscCall(PetscArraycpy(g->x0, g->re[GR_X], g->nown));
   PetscCall(PetscArraycpy(g->y0, g->re[GR_Y], g->nown));
+  dem->held = PETSC_FALSE; /* the held fluid forces belong to the old order */
   {
     const PetscReal s = Inertia(dem);
     for (PetscInt i = 0; i < g->nown; i++) g->minv[i] = 1 / (s * g->re[GR_M][i]); /* added mass overwrites it every step */
@@ -661,10 +662,13 @@ static PetscErrorCode DemFingerprint(void *ctx, GritFingerprint *fp)
 
 #define NSAVED 4
 #define NSUBGRID 6
+#define NHELD 2
 static const char *const SavedNames[NSAVED]     = {"inverse_inertial_mass", "friction_cap", "x_rebuild", "y_rebuild"};
 static const char *const SubgridNames[NSUBGRID] = {"subgrid_factor", "subgrid_weight", "subgrid_mean_vx", "subgrid_mean_vy", "subgrid_mean_ax", "subgrid_mean_ay"};
+static const char *const HeldNames[NHELD]       = {"held_fluid_force_x", "held_fluid_force_y"};
 static PetscReal        *Saved(GritGrains *g, PetscInt k) { return k == 0 ? g->minv : k == 1 ? g->fcap : k == 2 ? g->x0 : g->y0; }
 static PetscReal        *Subgrid(GritGrains *g, PetscInt k) { return k == 0 ? g->sge : k == 1 ? g->sgc : k == 2 ? g->sgux : k == 3 ? g->sguy : k == 4 ? g->sgax : g->sgay; }
+static PetscReal        *Held(GritGrains *g, PetscInt k) { return k == 0 ? g->ffx : g->ffy; }
 
 static PetscErrorCode WriteIdVec(GritDem *dem, PetscViewer v, const char *name, const PetscReal *c)
 {
@@ -698,10 +702,13 @@ static PetscErrorCode DemSave(void *ctx, PetscViewer v)
   for (PetscInt k = 0; k < NSAVED; k++) PetscCall(WriteIdVec(dem, v, SavedNames[k], Saved(g, k)));
   if (dem->subgrid)
     for (PetscInt k = 0; k < NSUBGRID; k++) PetscCall(WriteIdVec(dem, v, SubgridNames[k], Subgrid(g, k)));
+  if (dem->held)
+    for (PetscInt k = 0; k < NHELD; k++) PetscCall(WriteIdVec(dem, v, HeldNames[k], Held(g, k)));
   PetscCall(PetscViewerHDF5PopGroup(v));
   {
-    const PetscInt sg = dem->subgrid;
+    const PetscInt sg = dem->subgrid, held = dem->held;
     PetscCall(PetscViewerHDF5WriteAttribute(v, "/grains", "subgrid", PETSC_INT, &sg));
+    PetscCall(PetscViewerHDF5WriteAttribute(v, "/grains", "held_fluid_forces", PETSC_INT, &held));
   }
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/grains", "time", PETSC_REAL, &dem->t));
   PetscCall(PetscViewerHDF5WriteAttribute(v, "/grains", "step", PETSC_INT, &dem->step));
@@ -739,8 +746,8 @@ static PetscErrorCode DemLoad(void *ctx, PetscViewer v)
   GritGrains    *g   = &dem->gr;
   const PetscInt N = dem->par.N, size = dem->dom.size, rank = dem->dom.rank;
   const PetscInt nloc = N / size + (rank < N % size ? 1 : 0);
-  Vec            cur[2], saved[NSAVED], sub[NSUBGRID], x;
-  PetscInt       nbuilds, sg = 0;
+  Vec            cur[2], saved[NSAVED], sub[NSUBGRID], held[NHELD], x;
+  PetscInt       nbuilds, sg = 0, hf = 0;
   PetscBool      has;
   PetscReal      maxov;
   PetscFunctionBeginUser;
@@ -768,6 +775,13 @@ static PetscErrorCode DemLoad(void *ctx, PetscViewer v)
     for (PetscInt k = 0; k < NSUBGRID; k++) PetscCall(LoadShare(dem, v, SubgridNames[k], nloc, &sub[k]));
     PetscCall(PetscViewerHDF5PopGroup(v));
   }
+  PetscCall(PetscViewerHDF5HasAttribute(v, "/grains", "held_fluid_forces", &has));
+  if (has) PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "held_fluid_forces", PETSC_INT, NULL, &hf));
+  if (hf) {
+    PetscCall(PetscViewerHDF5PushGroup(v, "/grains"));
+    for (PetscInt k = 0; k < NHELD; k++) PetscCall(LoadShare(dem, v, HeldNames[k], nloc, &held[k]));
+    PetscCall(PetscViewerHDF5PopGroup(v));
+  }
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "time", PETSC_REAL, NULL, &dem->t));
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "step", PETSC_INT, NULL, &dem->step));
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "floor_y", PETSC_REAL, NULL, &dem->floor_y));
@@ -790,6 +804,11 @@ static PetscErrorCode DemLoad(void *ctx, PetscViewer v)
   for (PetscInt k = 0; k < (sg ? NSUBGRID : 0); k++) {
     PetscCall(GritGrainsFromIdOrder(dem, sub[k], 1, Subgrid(g, k), NULL));
     PetscCall(VecDestroy(&sub[k]));
+  }
+  dem->held = (PetscBool)(hf != 0); /* the fluid forces the writing run held (after the rebuild above, which clears it) */
+  for (PetscInt k = 0; k < (hf ? NHELD : 0); k++) {
+    PetscCall(GritGrainsFromIdOrder(dem, held[k], 1, Held(g, k), NULL));
+    PetscCall(VecDestroy(&held[k]));
   }
   PetscCall(GritDomainGhostsRefresh(&dem->dom, g));
   dem->ct->nbuilds = nbuilds;

@@ -52,6 +52,8 @@ PetscErrorCode GritGrainsReserve(GritGrains *g, PetscInt n)
   PetscCall(GrowReal(&g->sguy, keep, cap));
   PetscCall(GrowReal(&g->sgax, keep, cap));
   PetscCall(GrowReal(&g->sgay, keep, cap));
+  PetscCall(GrowReal(&g->ffx, keep, cap));
+  PetscCall(GrowReal(&g->ffy, keep, cap));
   g->cap = cap;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -100,6 +102,8 @@ PetscErrorCode GritGrainsDestroy(GritGrains *g)
   PetscCall(PetscFree(g->sguy));
   PetscCall(PetscFree(g->sgax));
   PetscCall(PetscFree(g->sgay));
+  PetscCall(PetscFree(g->ffx));
+  PetscCall(PetscFree(g->ffy));
   g->nown = g->nghost = g->cap = 0;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -29,6 +29,7 @@ static const GritOption FluidOpts[] = {
   {"-solve_tol", GRIT_OPT_REAL, F(solve_tol), 0, 0, "0 (every -fluid_solve_every steps)", 0, 1, 0, "-", "Solve when the pressure is estimated to change by this fraction of its range since the last solve (from the change between the last two solves), within the other two limits; 0: every -fluid_solve_every steps, capped by the drag time", NULL, NULL},
   {"-extrapolate", GRIT_OPT_BOOL, F(extrapolate), 0, 0, NULL, 0, 0, 0, "-", "Between solves, extrapolate the pressure linearly in time from the last two solves (where the drag is not stiff) instead of holding it", NULL, NULL},
   {"-subgrid_drag", GRIT_OPT_ENUM, F(subgrid), 0, 0, NULL, 0, 0, 0, "-", "Drag of each grain's velocity relative to the grid's grain velocity at it, on the grain's drag time rho_m kappa rho_s / mu, integrated exactly over each half kick: the part of the Darcy drag the grid does not resolve (motions within a cell that leave the deposited fields unchanged); on, off, or auto (on with the implicit coupling, where the drag time is below dt, unless the plates have friction)", Subgrids, "auto, on, off"},
+  {"-hold_forces", GRIT_OPT_BOOL, F(hold), 0, 1, NULL, 0, 0, 0, "-", "Hold each grain's fluid force (pressure force, fluid-plate drag, added mass) between pressure solves and neighbour-list rebuilds instead of interpolating the held fields at every step: the grain's displacement between solves is what it neglects (docs/model.md, \"Held fluid forces\")", NULL, NULL},
   {"-solve_tau_fraction", GRIT_OPT_REAL, F(tau_frac), 0, 1, NULL, 0, 2, GRIT_OPT_LO_OPEN, "-", "Solve at least every this fraction of the smallest drag relaxation time rho_m kappa rho_s / mu (at least every step): the explicit coupling's stability limit is 2, the implicit coupling's accuracy needs it too (docs/model.md, \"Implicit drag\")", NULL, NULL},
 };
 #undef F
@@ -201,7 +202,11 @@ PetscErrorCode GritFluidStep(GritFluid fl, GritDem *dem)
     PetscCall(DepositForSolve(fl, dem));
     PetscCall(Solve(fl, dem->t_forces));
     PetscCall(GritFluidScheduleUpdate(fl, dem));
-  } else if (fl->extrapolate) PetscCall(GritFluidExtrapolate(fl, dem));
+    dem->held = PETSC_FALSE; /* a new pressure: the held forces are stale */
+  } else if (fl->extrapolate) {
+    PetscCall(GritFluidExtrapolate(fl, dem));
+    dem->held = PETSC_FALSE;
+  }
   PetscCall(GritFluidForces(fl, dem));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -398,7 +403,7 @@ PetscErrorCode GritFluidView(GritFluid fl, PetscViewer v)
   PetscCall(PetscViewerASCIIPrintf(v, " and every %g of the drag relaxation time", (double)fl->tau_frac));
   if (fl->coupling == GRIT_COUPLING_AUTO) PetscCall(PetscViewerASCIIPrintf(v, " (auto: explicit while the drag time is at least dt, else implicit)"));
   if (fl->solve_tol > 0) PetscCall(PetscViewerASCIIPrintf(v, ", when the pressure changes by %g of its range", (double)fl->solve_tol));
-  PetscCall(PetscViewerASCIIPrintf(v, "%s; sub-grid drag %s\n", fl->extrapolate ? "; extrapolated between solves" : "", Subgrids[fl->subgrid]));
+  PetscCall(PetscViewerASCIIPrintf(v, "%s; sub-grid drag %s; fluid forces %s\n", fl->extrapolate ? "; extrapolated between solves" : "", Subgrids[fl->subgrid], fl->hold ? "held between solves and rebuilds" : "interpolated every step"));
   if (fl->compress) PetscCall(GritCompressView(fl->compress, v));
   else PetscCall(GritPressureView(fl->poisson, v));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -454,6 +459,7 @@ static PetscErrorCode FluidFingerprint(void *ctx, GritFingerprint *fp)
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_solve_tol", "-fluid_solve_tol", fl->solve_tol));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_extrapolate", "-fluid_extrapolate", fl->extrapolate));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_subgrid_drag", "-fluid_subgrid_drag (auto 0, on 1, off 2)", fl->subgrid));
+  PetscCall(GritFingerprintAdd(fp, "scene_fluid_hold_forces", "-fluid_hold_forces", fl->hold));
   PetscCall(GritFingerprintAdd(fp, "scene_fluid_bulk_modulus", "-fluid_bulk_modulus (Pa; inf: incompressible)", fl->K_T < PETSC_INFINITY ? fl->K_T : -1));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

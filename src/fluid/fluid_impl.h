@@ -26,6 +26,7 @@ struct _n_GritFluid {
   PetscReal solve_tol;      /* relative change of the pressure per interval the schedule allows; 0: fixed interval */
   PetscBool extrapolate;    /* the pressure between solves extrapolated linearly in time */
   PetscInt  subgrid;        /* GritSubgrid: the drag of a grain's velocity relative to the grid's grain velocity */
+  PetscBool hold;           /* the fluid force on each grain held between pressure solves and list rebuilds */
   PetscBool on, implicit;   /* implicit: the coupling of the current (last) solve */
   /* grid (borrowed from the engine) and fields */
   const GritDomain *dom;

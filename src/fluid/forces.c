@@ -4,7 +4,10 @@
  *   fluid-plate drag     -12 mu v_f / h per unit plate area, v_f = u - (kappa/mu) grad p / phi
  *                        (u: the grain velocity field at the end of the solve interval, WX - AB grad p)
  *   added mass           m + rho_f phi V_p / rs_c (the inverse inertial mass minv)
- * PF/PD/AM are compile-time constants at each call: no option branch in the grain loop. */
+ * PF/PD/AM are compile-time constants at each call: no option branch in the grain loop.
+ * -fluid_hold_forces: the kernel also stores each grain's fluid force (ST), and until the next
+ * solve or list rebuild the forces are that stored value (HeldKernel): the fields are held between
+ * solves anyway, and what the held force leaves out is the grain's own displacement since. */
 #include "fluid_impl.h"
 #include <math.h>
 
@@ -31,7 +34,7 @@ PetscErrorCode GritFluidFieldsToLocal(GritFluid fl)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFluid fl, GritGrains *g, const int PF, const int PD, const int AM)
+static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFluid fl, GritGrains *g, const int PF, const int PD, const int AM, const int ST)
 {
   const GritDomain  *dom = fl->dom;
   const PetscReal   *a = fl->fpack;
@@ -53,9 +56,15 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
       const PetscReal    gx  = ((n10[FP_P] - n00[FP_P]) * (1 - ty) + (n11[FP_P] - n01[FP_P]) * ty) * ihx;
       const PetscReal    gy  = ((n01[FP_P] - n00[FP_P]) * (1 - tx) + (n11[FP_P] - n10[FP_P]) * tx) * ihy;
       const PetscReal    S = PETSC_PI * r[p] * r[p], V = S * h;
+      PetscReal          fpx = 0, fpy = 0; /* ST: the fluid force alone, stored and added */
       if (PF) {
-        g->fx[p] -= V * gx * irsc;
-        g->fy[p] -= V * gy * irsc;
+        if (ST) {
+          fpx -= V * gx * irsc;
+          fpy -= V * gy * irsc;
+        } else {
+          g->fx[p] -= V * gx * irsc;
+          g->fy[p] -= V * gy * irsc;
+        }
       }
       if (PD) { /* fluid velocity from Darcy: v_f = u - (kappa/mu) grad p / phi, u the grain velocity
                    field: with the implicit coupling its value at the end of the interval, W - AB grad p */
@@ -64,8 +73,19 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
         const PetscReal ux = w00 * n00[FP_WX] + w10 * n10[FP_WX] + w01 * n01[FP_WX] + w11 * n11[FP_WX] - ab * gx;
         const PetscReal uy = w00 * n00[FP_WY] + w10 * n10[FP_WY] + w01 * n01[FP_WY] + w11 * n11[FP_WY] - ab * gy;
         const PetscReal cp = c / phi, k = cpd * S * irsc;
-        g->fx[p] -= k * (ux - cp * gx);
-        g->fy[p] -= k * (uy - cp * gy);
+        if (ST) {
+          fpx -= k * (ux - cp * gx);
+          fpy -= k * (uy - cp * gy);
+        } else {
+          g->fx[p] -= k * (ux - cp * gx);
+          g->fy[p] -= k * (uy - cp * gy);
+        }
+      }
+      if (ST) {
+        g->ffx[p] = fpx;
+        g->ffy[p] = fpy;
+        g->fx[p] += fpx;
+        g->fy[p] += fpy;
       }
       if (AM) g->minv[p] = 1 / (ms * (m[p] + rf * phi * V * irsc));
     }
@@ -171,19 +191,44 @@ static PetscErrorCode SubgridPrime(GritFluid fl, GritDem *dem)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* the held fluid forces (the inverse inertial masses of the added mass stay as the kernel set them) */
+static void HeldKernel(GritGrains *g)
+{
+  for (PetscInt p = 0; p < g->nown; p++) {
+    g->fx[p] += g->ffx[p];
+    g->fy[p] += g->ffy[p];
+  }
+}
+
+#define GRIT_FORCES_CASE(pf, pd, am, st) \
+  case (pf) << 3 | (pd) << 2 | (am) << 1 | (st): \
+    PetscCall(ForcesKernel(fl, g, pf, pd, am, st)); \
+    break
+#define GRIT_FORCES_CASES(pf, pd, am) \
+  GRIT_FORCES_CASE(pf, pd, am, 0); \
+  GRIT_FORCES_CASE(pf, pd, am, 1)
+
 PetscErrorCode GritFluidForces(GritFluid fl, GritDem *dem)
 {
-  const int   pf = fl->pressure_force, pd = fl->plate_drag, am = fl->added_mass;
+  const int   pf = fl->pressure_force, pd = fl->plate_drag, am = fl->added_mass, st = fl->hold;
   GritGrains *g  = &dem->gr;
   PetscFunctionBeginUser;
   PetscCall(PetscLogEventBegin(GritFluidLog.force, 0, 0, 0, 0));
-  if (pf && !pd && !am) PetscCall(ForcesKernel(fl, g, 1, 0, 0));
-  else if (pf && pd && !am) PetscCall(ForcesKernel(fl, g, 1, 1, 0));
-  else if (pf && pd && am) PetscCall(ForcesKernel(fl, g, 1, 1, 1));
-  else if (pf && !pd && am) PetscCall(ForcesKernel(fl, g, 1, 0, 1));
-  else if (!pf && pd && !am) PetscCall(ForcesKernel(fl, g, 0, 1, 0));
-  else if (!pf && pd && am) PetscCall(ForcesKernel(fl, g, 0, 1, 1));
-  else if (!pf && !pd && am) PetscCall(ForcesKernel(fl, g, 0, 0, 1));
+  if (st && dem->held) HeldKernel(g);
+  else {
+    switch (pf << 3 | pd << 2 | am << 1 | st) {
+      GRIT_FORCES_CASES(1, 0, 0);
+      GRIT_FORCES_CASES(1, 1, 0);
+      GRIT_FORCES_CASES(1, 1, 1);
+      GRIT_FORCES_CASES(1, 0, 1);
+      GRIT_FORCES_CASES(0, 1, 0);
+      GRIT_FORCES_CASES(0, 1, 1);
+      GRIT_FORCES_CASES(0, 0, 1);
+    default:
+      break; /* no fluid force at all */
+    }
+    dem->held = (PetscBool)(st && (pf || pd || am));
+  }
   PetscCall(SubgridPrime(fl, dem));
   PetscCall(PetscLogEventEnd(GritFluidLog.force, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -9,10 +9,11 @@ Every configuration runs the scene to T on 2 ranks from the same cached packing;
 time and its ratio to the reference's (both measured in this one invocation, one after the other),
 the pressure solves, CG iterations (total and per solve), the RMS and largest grain-position error at
 T against the reference (by id, in mean diameters d), the relative error of the packing's
-centre-of-mass speed over [T/2, T], and the pressure's share of the run (-log_view: GritPressure
-and GritDeposit over the Run stage). Configuration keys: K (-fluid_solve_every), rtol
+centre-of-mass speed over [T/2, T], and the fluid's share of the run (-log_view: GritPressure,
+GritDeposit and GritFluidForce over the Run stage; before -fluid_hold_forces existed the force
+interpolation cost the same in every configuration and the share left it out). Configuration keys: K (-fluid_solve_every), rtol
 (-pressure_ksp_rtol), tol (-fluid_solve_tol), x (-fluid_extrapolate), explicit / implicit
-(-fluid_coupling), reuse (-pressure_reuse_pc); anything else is passed through as -key value. The
+(-fluid_coupling), reuse (-pressure_reuse_pc), hold (-fluid_hold_forces); anything else is passed through as -key value. The
 reference runs again after the configurations; speed-ups are against the mean of its two wall times
 (the spread of the two says how much the machine's load moved the clock). A second speed-up is
 free of the load: every run makes the same grain steps, so its non-fluid time G is the same, and
@@ -37,7 +38,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 TOP = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
 ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_rmaps_base_oversubscribe="1")
 KEYS = {"K": "-fluid_solve_every", "rtol": "-pressure_ksp_rtol", "tol": "-fluid_solve_tol", "reuse": "-pressure_reuse_pc"}
-FLAGS = {"x": ["-fluid_extrapolate"], "explicit": ["-fluid_coupling", "explicit"], "implicit": ["-fluid_coupling", "implicit"]}
+FLAGS = {"x": ["-fluid_extrapolate"], "hold": ["-fluid_hold_forces"], "explicit": ["-fluid_coupling", "explicit"], "implicit": ["-fluid_coupling", "implicit"]}
 
 
 def options(cfg):
@@ -69,7 +70,7 @@ def run(a, name, cfg):
         if len(r) > 4 and r[0] == "Run":
             tm[r[1]] = max(tm.get(r[1], 0.0), float(r[4]))
     return dict(cfg=cfg, dir=d, wall=wall, solves=int(m[0]), its=float(m[1]) * int(m[0]),
-                fluid=100 * (tm.get("GritPressure", 0) + tm.get("GritDeposit", 0)) / tm["summary"])
+                fluid=100 * (tm.get("GritPressure", 0) + tm.get("GritDeposit", 0) + tm.get("GritFluidForce", 0)) / tm["summary"])
 
 
 def snaps(d):
