@@ -407,6 +407,7 @@ def _add_thesis_parsers(sub):
     _add_pair_args(p)
     p.add_argument("--no-group", action="store_true", help="one group for all runs")
     p.add_argument("--json", help="write the numbers to this file")
+    p.add_argument("-o", "--output", help="plot b against the viscosity (with the thesis' values) to this PNG")
 
     p = sub.add_parser("figures", help="all thesis figures (5.1-6.5) for one or more runs",
                        description="Writes sequence.png, settled.png, autocorr_<run>.png, spectra.png, "
@@ -838,6 +839,10 @@ def _cmd_exponent(a):
         print(f"mu = {g['viscosity']}: b = {b['mean']:.3f}, std {b['std']:.3f}, sem {b['sem']:.3f} over {b['n']} runs"
               f" ({r['kind']}); two segments: early {g['b_early']['mean']:.3f} +- {g['b_early']['std']:.3f}, "
               f"late {g['b_late']['mean']:.3f} +- {g['b_late']['std']:.3f}")
+    if a.output:
+        from .figures import fig_exponent_vs_viscosity
+
+        print(fig_exponent_vs_viscosity(r, a.output))
     if a.json:
         _dump(r, a.json)
     return 0

@@ -765,6 +765,48 @@ def pair_exponents(run_dirs: Sequence[str], kind: str = "mean", group_by: str = 
     return dict(kind=kind, groups=out, runs=runs)
 
 
+THESIS_B = ((1.82e-5, 7.3e-5, 1.0, "thesis: b = 1.0 (ballistic)"), (1.28e-4, 4.418e-3, 0.5, "thesis: 0.5 early"),
+            (1.28e-4, 4.418e-3, 1.5, "thesis: 1.5 late"))
+
+
+def fig_exponent_vs_viscosity(result: dict, out: str, title: Optional[str] = None) -> str:
+    """The exponent b against the viscosity (beyond the thesis: issue 13.4), from
+    :func:`pair_exponents`: every run's b (small dots), each group's mean with its
+    standard error over the seeds (or the run's own se for a single seed), the
+    early and late exponents of the two-segment fit, and the thesis' values over
+    the viscosity ranges it gives them for (fig. 6.5)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.2, 4.2))
+    groups = [g for g in result["groups"] if not isinstance(g["viscosity"], str)]
+    for key, lab, mk, col in (("b", f"fit over the window ({result['kind']})", "o", "k"),
+                              ("b_early", "two segments: early", "v", "tab:blue"),
+                              ("b_late", "two segments: late", "^", "tab:red")):
+        mu = np.array([g["viscosity"] for g in groups], dtype=float)
+        m = np.array([g[key]["mean"] for g in groups], dtype=float)
+        e = np.array([g[key]["sem"] if g[key]["n"] > 1 else np.nan for g in groups], dtype=float)
+        ok = np.isfinite(m)
+        if not ok.any():
+            continue
+        ax.errorbar(mu[ok] * 1e3, m[ok], yerr=np.where(np.isfinite(e[ok]), e[ok], 0), fmt=mk + "-", color=col, ms=6,
+                    lw=0.8, capsize=3, label=lab + " (mean ± se over seeds)")
+    for r in result["runs"]:
+        if r["b"] is not None and r["viscosity"] is not None:
+            ax.plot(r["viscosity"] * 1e3, r["b"], ".", color="0.5", ms=4)
+    for lo, hi, b, lab in THESIS_B:
+        ax.plot([lo * 1e3, hi * 1e3], [b, b], "--", color="tab:green", lw=2, alpha=0.6)
+        ax.annotate(lab, (lo * 1e3, b), fontsize=7, color="tab:green", xytext=(2, 3), textcoords="offset points")
+    ax.set_xscale("log")
+    ax.set_xlabel(r"$\mu$ [mPa s]")
+    ax.set_ylabel("pair-separation exponent b")
+    n = [g["b"]["n"] for g in groups]
+    ax.set_title(title or f"b against viscosity, {min(n) if n else 0}-{max(n) if n else 0} seeds per point", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+    return out
+
+
 # --------------------------------------------------------------------------
 def make_figures(run_dirs: Sequence[str], outdir: str, n_lowest=None, pairs_m=None,
                  fit_tmin: Optional[float] = None, fit_tmax: Optional[float] = None,

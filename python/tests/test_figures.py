@@ -249,9 +249,11 @@ def test_exponent_over_seeds(tmp_path):
         assert b["n"] == 3 and abs(b["mean"] - 0.5) < 4 * b["sem"]
         per = [x["b"] for x in r["runs"] if x["viscosity"] == g["viscosity"]]
         assert b["std"] == pytest.approx(np.std(per, ddof=1))
-    res = _cli("exponent", *dirs[:3], "--kind", "vector", "--m", "1200", "--fit-tmin", "1e-3")
+    png = tmp_path / "b_mu.png"
+    res = _cli("exponent", *dirs, "--kind", "vector", "--m", "1200", "--fit-tmin", "1e-3", "-o", str(png))
     assert res.returncode == 0, res.stderr
     assert "mu = 1.82e-05: b = " in res.stdout and "over 3 runs" in res.stdout
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # b against mu, both groups
 
 
 def test_cli_figures_says_which_counts_it_used(runs, tmp_path):

@@ -2,7 +2,7 @@
 # The thesis' simulation chapters (Niebling 2009, figs 5.1, 5.2, 6.1-6.5): one driver for every run.
 #
 #   runs/thesis/run.sh list                 the runs, their scene, variant and stop criterion
-#   runs/thesis/run.sh run NAME             run (or resume) one run; NAME from the list
+#   runs/thesis/run.sh run NAME             run (or resume) one run; NAME from the list, +sK for seed K
 #   runs/thesis/run.sh all [strip|full]     every run of a variant (default: strip), in the list's order
 #   runs/thesis/run.sh figures              gritpy's thesis figures of every finished run
 #   runs/thesis/run.sh status               the log: wall time, steps, simulated time, how each run ended
@@ -17,6 +17,9 @@
 # -dem_t_final as its upper bound; checkpoints every CKPT_MIN minutes (default 30) make it
 # resumable: "run NAME" again continues from the newest intact checkpoint. Each start and end
 # is logged in OUT/runs.tsv (OUT = out/thesis by default) with its wall time.
+#
+# Seeds: NAME+sK (e.g. visc-0.073-strip+s2) is the run NAME with -init_seed K (its own packing,
+# cached beside the others), for the spread of an observable over seeds (gritpy exponent).
 #
 # Environment: NP (ranks, default 2), OUT, CKPT_MIN, GRIT (default build/grit), EXTRA (more options
 # for every run, e.g. the speed-ups of docs/performance.md).
@@ -48,8 +51,9 @@ STOP=(-stop_settled 1e-3 -stop_every 1000)
 
 field() { echo "$1" | cut -d'|' -f"$2"; }
 
-lookup() { # NAME[-strip] -> the RUNS entry and the variant
-  local base=${1%-strip} r
+lookup() { # NAME[-strip][+sK] -> the RUNS entry
+  local base=${1%+s*} r
+  base=${base%-strip}
   for r in "${RUNS[@]}"; do
     if [ "$(field "$r" 1)" = "$base" ]; then echo "$r"; return 0; fi
   done
@@ -66,6 +70,7 @@ list() {
     printf "%-20s %-36s %-6s %-10s %s\n" "$n" "$(field "$r" 2)" 180000 "$(field "$r" 3)" "$(field "$r" 4)"
   done
   echo "every run stops when its grains have fallen and come to rest (-stop_settled 1e-3), at T_MAX at the latest"
+  echo "NAME+sK: the same run with seed K (-init_seed K, its own packing); EXTRA=\"-stop_floor_distance 0.05\": stop at the floor (figs 6.4, 6.5)"
 }
 
 log() { # name event wall steps t status
@@ -80,7 +85,13 @@ options_of() { # NAME -> the options of its run (in ARGS)
   scene=$(field "$r" 2)
   tmax=$(field "$r" 3)
   ARGS=(-options_file "$scene" -out_dir "$OUT/$1" -dem_t_final "$tmax" "${STOP[@]}" -checkpoint_minutes "$CKPT_MIN" -init_cache_dir "$OUT/cache")
-  if [ "$1" != "${1%-strip}" ]; then ARGS+=("${STRIP[@]}"); fi
+  local base=${1%+s*}
+  if [ "$base" != "${base%-strip}" ]; then ARGS+=("${STRIP[@]}"); fi
+  if [ "$base" != "$1" ]; then
+    local seed=${1##*+s}
+    [[ "$seed" =~ ^[0-9]+$ ]] || { echo "runs/thesis/run.sh: '$1': the seed after +s must be a non-negative integer" >&2; return 2; }
+    ARGS+=(-init_seed "$seed")
+  fi
 }
 
 check() {
