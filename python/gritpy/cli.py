@@ -800,7 +800,10 @@ def _print_pairs(run):
         brk = (f"early {bk['b1']:.3f} +- {bk['se_b1']:.3f}, late {bk['b2']:.3f} +- {bk['se_b2']:.3f}, "
                f"t_c = {bk['t_c']:.4g} s") if "b1" in bk else bk["error"]
         mark = " <- default" if k == run["kind"] else ""
-        print(f"  {k:11s}: {fit}; two segments: {brk}{mark}")
+        im = run.get("intermediate", {}).get(k, {})
+        mid = (f"; intermediate {im['b']:.3f} +- {im['se_b']:.3f} over [{im['tmin']:.4g}, {im['tmax']:.4g}] s"
+               if "b" in im else "")
+        print(f"  {k:11s}: {fit}; two segments: {brk}{mid}{mark}")
     bt = run.get("bootstrap")
     if bt and "se" in bt:
         print(f"  block bootstrap of b ({run['kind']}): se {bt['se']:.3f}, 95 % [{bt['q025']:.3f}, {bt['q975']:.3f}]")
@@ -833,12 +836,15 @@ def _cmd_exponent(a):
         bse = run["bootstrap_se"]
         print(f"{run['run']}: mu = {run['viscosity']}, {run['count']} grains, {run['n_pairs']} pairs, "
               f"b = {run['b']:.3f} +- {run['se_b']:.3f} (bootstrap {'-' if bse is None else f'{bse:.3f}'}) over "
-              f"[{run['fit_window'][0]:.4g}, {run['fit_window'][1]:.4g}] s")
+              f"[{run['fit_window'][0]:.4g}, {run['fit_window'][1]:.4g}] s"
+              + (f"; intermediate {run['intermediate']['b']:.3f} at {run['intermediate']['t_star']:.4g} s"
+                 if "b" in run["intermediate"] else ""))
     for g in r["groups"]:
         b = g["b"]
         print(f"mu = {g['viscosity']}: b = {b['mean']:.3f}, std {b['std']:.3f}, sem {b['sem']:.3f} over {b['n']} runs"
               f" ({r['kind']}); two segments: early {g['b_early']['mean']:.3f} +- {g['b_early']['std']:.3f}, "
-              f"late {g['b_late']['mean']:.3f} +- {g['b_late']['std']:.3f}")
+              f"late {g['b_late']['mean']:.3f} +- {g['b_late']['std']:.3f}; intermediate "
+              f"{g['b_intermediate']['mean']:.3f} +- {g['b_intermediate']['std']:.3f}")
     if a.output:
         from .figures import fig_exponent_vs_viscosity
 

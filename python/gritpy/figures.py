@@ -28,7 +28,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .io import read_series, read_snapshot, scan_snapshots
-from .mixing import (THESIS_M_PAIRS, THESIS_N_EXCESS, bootstrap_exponent, excess_path_length,
+from .mixing import (THESIS_M_PAIRS, THESIS_N_EXCESS, bootstrap_exponent, excess_path_length, intermediate_exponent,
                      fit_broken_power_law, fit_power_law, interface_roughness, layer_mixing_entropy,
                      layer_thickness, local_slope, lowest, pair_separation, scaled_count, seed_spread,
                      time_origin, viscosity_from_options)
@@ -662,8 +662,12 @@ def pair_analysis(run_dir: str, m=None, kind: str = "mean", fit_tmin: Optional[f
     t_end = float(pos_t.max())
     tmin = t_end / 10 if fit_tmin is None else fit_tmin
     tmax = t_end if fit_tmax is None else fit_tmax
-    fits, broken, slopes = {}, {}, {}
+    fits, broken, slopes, mid = {}, {}, {}, {}
     for k, key in (("mean", "dd_mean"), ("vector", "dd_vector"), ("mean-change", "dd_change")):
+        try:
+            mid[k] = intermediate_exponent(t, ps[key])
+        except ValueError as exc:
+            mid[k] = dict(error=str(exc))
         try:
             fits[k] = fit_power_law(t, ps[key], tmin, tmax).as_dict()
         except ValueError as exc:
@@ -682,7 +686,7 @@ def pair_analysis(run_dir: str, m=None, kind: str = "mean", fit_tmin: Optional[f
     return dict(run=run_dir, kind=ps["kind"], count=cm.as_dict(), count_text=cm.describe("pair separation"),
                 n_total=first.n, n_pairs=ps["n_pairs"], r0_mean=ps["r0_mean"], diameter=ser.grain_diameter,
                 frames=ps["n_frames_used"], stop_time=ps["stop_time"], origin=origin, t0=t0,
-                fit_window=[tmin, tmax], fits=fits, broken=broken, bootstrap=boot,
+                fit_window=[tmin, tmax], fits=fits, broken=broken, intermediate=mid, bootstrap=boot,
                 final_mean_over_r0=float(ps["dd_mean"][-1] / ps["r0_mean"]),
                 final_vector_over_d=float(ps["dd_vector"][-1] / ser.grain_diameter),
                 viscosity=viscosity_from_options(ser.options), t=t, dd_mean=ps["dd_mean"],
@@ -750,7 +754,8 @@ def pair_exponents(run_dirs: Sequence[str], kind: str = "mean", group_by: str = 
         f = a["fits"][a["kind"]]
         runs.append(dict(run=d, viscosity=a["viscosity"], b=f.get("b"), se_b=f.get("se_b"),
                          bootstrap_se=(a["bootstrap"] or {}).get("se"), fit_window=a["fit_window"],
-                         n_pairs=a["n_pairs"], count=a["count"]["count"], broken=a["broken"][a["kind"]]))
+                         n_pairs=a["n_pairs"], count=a["count"]["count"], broken=a["broken"][a["kind"]],
+                         intermediate=a["intermediate"][a["kind"]]))
     groups = {}
     for r in runs:
         key = "all" if group_by == "none" else (r["viscosity"] if r["viscosity"] is not None else "unknown")
@@ -760,7 +765,8 @@ def pair_exponents(run_dirs: Sequence[str], kind: str = "mean", group_by: str = 
         sp = seed_spread([r["b"] for r in rs])
         sp1 = seed_spread([r["broken"].get("b1") for r in rs])
         sp2 = seed_spread([r["broken"].get("b2") for r in rs])
-        out.append(dict(viscosity=key, b=sp, b_early=sp1, b_late=sp2, runs=[r["run"] for r in rs]))
+        spm = seed_spread([r["intermediate"].get("b") for r in rs])
+        out.append(dict(viscosity=key, b=sp, b_early=sp1, b_late=sp2, b_intermediate=spm, runs=[r["run"] for r in rs]))
     out.sort(key=lambda g: (isinstance(g["viscosity"], str), g["viscosity"] if not isinstance(g["viscosity"], str) else 0))
     return dict(kind=kind, groups=out, runs=runs)
 
@@ -780,7 +786,8 @@ def fig_exponent_vs_viscosity(result: dict, out: str, title: Optional[str] = Non
     groups = [g for g in result["groups"] if not isinstance(g["viscosity"], str)]
     for key, lab, mk, col in (("b", f"fit over the window ({result['kind']})", "o", "k"),
                               ("b_early", "two segments: early", "v", "tab:blue"),
-                              ("b_late", "two segments: late", "^", "tab:red")):
+                              ("b_late", "two segments: late", "^", "tab:red"),
+                              ("b_intermediate", "intermediate (slope minimum before the growth)", "s", "tab:purple")):
         mu = np.array([g["viscosity"] for g in groups], dtype=float)
         m = np.array([g[key]["mean"] for g in groups], dtype=float)
         e = np.array([g[key]["sem"] if g[key]["n"] > 1 else np.nan for g in groups], dtype=float)

@@ -456,6 +456,40 @@ def local_slope(t, y):
     return out
 
 
+def intermediate_exponent(t, y, skip: int = 1, width: float = 2.0) -> dict:
+    """The exponent of the regime between the release and the instability's
+    fast growth: grains released from rest first accelerate (local slope
+    d ln y / d ln t near 2 for a displacement), the instability later makes
+    the separation grow faster than any power (the slope's maximum); between
+    the two the slope has its minimum.  Returns the power-law fit of y over a
+    window of ``width`` in time centred (in log t) on that minimum, searched
+    after the first ``skip`` frames with t > 0 and before the slope's maximum:
+    dict(b, se_b, t_star, tmin, tmax, slope_min, slope_max, t_slope_max).
+    Raises ValueError if there are too few frames."""
+    t = np.asarray(t, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    s = local_slope(t, y)
+    idx = np.flatnonzero((t > 0) & np.isfinite(s))
+    if idx.size < skip + 4:
+        raise ValueError(f"intermediate exponent needs at least {skip + 4} frames with t > 0, has {idx.size}")
+    every = idx
+    idx = idx[skip:]
+    jmax = idx[int(np.argmax(s[idx]))]
+    before = idx[idx < jmax]
+    if before.size == 0:
+        raise ValueError("the local slope has its maximum at the first frame searched: no intermediate regime")
+    jmin = before[int(np.argmin(s[before]))]
+    if jmin == before[0]:
+        raise ValueError("the local slope does not fall after the release: no intermediate regime")
+    ts = float(t[jmin])
+    k = int(np.searchsorted(every, jmin))  # at least the frames on either side of the minimum
+    lo = min(ts / np.sqrt(width), float(t[every[max(k - 1, 0)]]))
+    hi = max(ts * np.sqrt(width), float(t[every[min(k + 1, every.size - 1)]]))
+    f = fit_power_law(t, y, lo, hi)
+    return dict(b=f.b, se_b=f.se_b, t_star=ts, tmin=f.tmin, tmax=f.tmax, n=f.n, slope_min=float(s[jmin]),
+                slope_max=float(s[jmax]), t_slope_max=float(t[jmax]))
+
+
 @dataclass
 class PowerLawFit:
     """Delta d = a t^b on [tmin, tmax]."""

@@ -7,7 +7,7 @@ import pytest
 from gritpy.io import read_series
 from gritpy.mixing import (bootstrap_exponent, excess_path_length, excess_path_vs_interval, fit_broken_power_law,
                            interface_heights, interface_roughness, layer_mixing_entropy, layer_thickness,
-                           fit_power_law, local_slope, lowest, pair_separation, resolve_frame_interval,
+                           fit_power_law, intermediate_exponent, local_slope, lowest, pair_separation, resolve_frame_interval,
                            scaled_count, seed_spread, subsample_frames, time_origin, viscosity_from_options,
                            THESIS_FRAME_INTERVAL)
 from gritpy.synthetic import (LAW_EXPONENTS, dimers, expected_excess_path, expected_pair_separation,
@@ -498,3 +498,28 @@ def test_sorting_index_and_roughness(patterns):
             var_k += nk * ((n - nk) / n) * (nk / n) * (n - nk) / (n - 1)
         sd += np.sqrt(var_k)
     assert abs(ih["sorting_index"] - 1.0) < 4 * sd / mean, (ih["sorting_index"], sd / mean)
+
+
+def test_intermediate_exponent_finds_the_regime_between_release_and_growth():
+    """A separation that accelerates from rest (y ~ t^2 for t << t1), then
+    grows as t^0.5, and is overtaken by an exponential (the instability):
+    the intermediate exponent is the fitted b over a window at the slope's
+    minimum between the two; it must lie within the range of the exact local
+    slope d ln y / d ln t over the window it reports (that range is the
+    curvature of the joins, the derived tolerance), and that window must be
+    in the t^0.5 regime (exact slope below 0.7, after 3 t1). A pure power
+    law has no slope maximum after its start: no intermediate regime."""
+    t1, tau, c = 0.002, 0.01, 0.0019
+
+    def law(t):
+        return (t / t1) ** 2 / (1 + (t / t1) ** 1.5) + c * np.exp(t / tau)
+
+    t = np.arange(0.0, 0.1, 0.002)
+    r = intermediate_exponent(t, law(t))
+    fine = np.geomspace(r["tmin"], r["tmax"], 400)
+    exact = np.gradient(np.log(law(fine)), np.log(fine))
+    assert exact.min() - 1e-3 <= r["b"] <= exact.max() + 1e-3, (r, exact.min(), exact.max())
+    assert r["tmin"] > 3 * t1 and exact.max() < 0.7 and abs(r["b"] - 0.5) < 0.2, r
+    assert r["slope_max"] > 3 and r["t_slope_max"] > r["tmax"]
+    with pytest.raises(ValueError):
+        intermediate_exponent(t, 1e-4 * t ** 1.5 * (1 + 0.1 * t))
