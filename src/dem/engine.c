@@ -740,6 +740,22 @@ static PetscErrorCode CopyShare(Vec x, PetscInt n, PetscReal *dst)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* per-grain values a checkpoint holds when its /grains attribute flag is set (older files: absent, 0) */
+static PetscErrorCode LoadOptional(GritDem *dem, PetscViewer v, const char *flag, PetscInt n, const char *const names[], PetscInt nloc, Vec x[], PetscInt *on)
+{
+  PetscBool has;
+  PetscFunctionBeginUser;
+  *on = 0;
+  PetscCall(PetscViewerHDF5HasAttribute(v, "/grains", flag, &has));
+  if (has) PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", flag, PETSC_INT, NULL, on));
+  if (*on) {
+    PetscCall(PetscViewerHDF5PushGroup(v, "/grains"));
+    for (PetscInt k = 0; k < n; k++) PetscCall(LoadShare(dem, v, names[k], nloc, &x[k]));
+    PetscCall(PetscViewerHDF5PopGroup(v));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode DemLoad(void *ctx, PetscViewer v)
 {
   GritDem       *dem = (GritDem *)ctx;
@@ -748,7 +764,6 @@ static PetscErrorCode DemLoad(void *ctx, PetscViewer v)
   const PetscInt nloc = N / size + (rank < N % size ? 1 : 0);
   Vec            cur[2], saved[NSAVED], sub[NSUBGRID], held[NHELD], x;
   PetscInt       nbuilds, sg = 0, hf = 0;
-  PetscBool      has;
   PetscReal      maxov;
   PetscFunctionBeginUser;
   PetscCheck(g->nown == 0, dem->comm, PETSC_ERR_ORDER, "A checkpoint is loaded into an empty grain store");
@@ -768,20 +783,8 @@ static PetscErrorCode DemLoad(void *ctx, PetscViewer v)
   }
   for (PetscInt k = 0; k < NSAVED; k++) PetscCall(LoadShare(dem, v, SavedNames[k], nloc, &saved[k]));
   PetscCall(PetscViewerHDF5PopGroup(v));
-  PetscCall(PetscViewerHDF5HasAttribute(v, "/grains", "subgrid", &has));
-  if (has) PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "subgrid", PETSC_INT, NULL, &sg));
-  if (sg) {
-    PetscCall(PetscViewerHDF5PushGroup(v, "/grains"));
-    for (PetscInt k = 0; k < NSUBGRID; k++) PetscCall(LoadShare(dem, v, SubgridNames[k], nloc, &sub[k]));
-    PetscCall(PetscViewerHDF5PopGroup(v));
-  }
-  PetscCall(PetscViewerHDF5HasAttribute(v, "/grains", "held_fluid_forces", &has));
-  if (has) PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "held_fluid_forces", PETSC_INT, NULL, &hf));
-  if (hf) {
-    PetscCall(PetscViewerHDF5PushGroup(v, "/grains"));
-    for (PetscInt k = 0; k < NHELD; k++) PetscCall(LoadShare(dem, v, HeldNames[k], nloc, &held[k]));
-    PetscCall(PetscViewerHDF5PopGroup(v));
-  }
+  PetscCall(LoadOptional(dem, v, "subgrid", NSUBGRID, SubgridNames, nloc, sub, &sg));
+  PetscCall(LoadOptional(dem, v, "held_fluid_forces", NHELD, HeldNames, nloc, held, &hf));
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "time", PETSC_REAL, NULL, &dem->t));
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "step", PETSC_INT, NULL, &dem->step));
   PetscCall(PetscViewerHDF5ReadAttribute(v, "/grains", "floor_y", PETSC_REAL, NULL, &dem->floor_y));
