@@ -4,7 +4,7 @@
 #   runs/thesis/run.sh list                 the runs, their scene, variant and stop criterion
 #   runs/thesis/run.sh run NAME             run (or resume) one run; NAME from the list, +sK for seed K
 #   runs/thesis/run.sh all [strip|full]     every run of a variant (default: strip), in the list's order
-#   runs/thesis/run.sh figures              gritpy's thesis figures of every finished run
+#   runs/thesis/run.sh figures              gritpy's thesis figures of every finished run, and b against mu over the sweep's seeds
 #   runs/thesis/run.sh status               the log: wall time, steps, simulated time, how each run ended
 #   runs/thesis/run.sh check                every run's options validated (-grit_check), nothing computed
 #
@@ -152,6 +152,15 @@ figures() {
   # (--frame-spacing auto is the default; 0.9-3.2 d, issue 16 item 7), prints
   # the spacing used and warns which -out_interval to use if none fits.
   PYTHONPATH=python $PY -m gritpy figures "${runs[@]}" -o "$OUT/figures"
+  # beyond the thesis (issue 13.4): the exponent against the viscosity over every seed of the
+  # sweep, in the thesis' reading (mean distance) and the pair vector's
+  local sweep=()
+  for d in "${runs[@]}"; do case "$(basename "$d")" in visc-*) sweep+=("$d") ;; esac; done
+  if [ ${#sweep[@]} -gt 0 ]; then
+    for k in mean vector; do
+      PYTHONPATH=python $PY -m gritpy exponent "${sweep[@]}" --kind "$k" -o "$OUT/figures/exponent_$k.png" --json "$OUT/figures/exponent_$k.json"
+    done
+  fi
 }
 
 case "${1:-list}" in
