@@ -112,7 +112,7 @@ check() {
 }
 
 run_one() {
-  local name=$1 dir args=() t0 t1 rc=0 last steps t
+  local name=$1 dir args=() t0 t1 rc=0 last steps t l0 this how
   options_of "$name"
   args=("${ARGS[@]}")
   dir="$OUT/$name"
@@ -128,14 +128,21 @@ run_one() {
   # shellcheck disable=SC2206
   args+=($EXTRA)
   log "$name" start 0 - - "mpirun -n $NP $GRIT ${args[*]}"
+  l0=0 # the log grows over resumes: read only this run's part
+  if [ -f "$OUT/$name.log" ]; then l0=$(wc -l < "$OUT/$name.log"); fi
   t0=$(date +%s)
   mpirun -n "$NP" "$GRIT" "${args[@]}" -grit_monitor 2>&1 | tee -a "$OUT/$name.log" || rc=$?
   t1=$(date +%s)
-  last=$(grep "grit: done:" "$OUT/$name.log" | tail -1 || true)
+  this=$(tail -n +$((l0 + 1)) "$OUT/$name.log")
+  last=$(echo "$this" | grep "grit: done:" | tail -1 || true)
   steps=$(echo "$last" | sed -n 's/.*done: \([0-9]*\) steps.*/\1/p')
   t=$(echo "$last" | sed -n 's/.* t = \([^ ]*\) s;.*/\1/p')
   if [ $rc -eq 0 ] && [ -n "$last" ]; then
-    if grep -q "grit: stop:" "$OUT/$name.log"; then log "$name" end $((t1 - t0)) "$steps" "$t" settled; else log "$name" end $((t1 - t0)) "$steps" "$t" "reached T_MAX"; fi
+    if echo "$this" | grep -q "grit: stop: the grains have come to rest"; then how=settled
+    elif echo "$this" | grep -q "grit: stop: the lowest grain"; then how="at the floor (-stop_floor_distance)"
+    elif echo "$this" | grep -q "grit: stop:"; then how="stopped by a -stop_ criterion"
+    else how="reached T_MAX"; fi
+    log "$name" end $((t1 - t0)) "$steps" "$t" "$how"
     date -u +%FT%TZ > "$dir/done"
   else
     log "$name" end $((t1 - t0)) "${steps:--}" "${t:--}" "stopped (exit $rc): run it again to resume"
