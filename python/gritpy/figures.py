@@ -782,7 +782,7 @@ def fig_exponent_vs_viscosity(result: dict, out: str, title: Optional[str] = Non
     early and late exponents of the two-segment fit, and the thesis' values over
     the viscosity ranges it gives them for (fig. 6.5)."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.2, 4.2))
+    fig, ax = plt.subplots(figsize=(6.2, 4.6))
     groups = [g for g in result["groups"] if not isinstance(g["viscosity"], str)]
     for key, lab, mk, col in (("b", f"fit over the window ({result['kind']})", "o", "k"),
                               ("b_early", "two segments: early", "v", "tab:blue"),
@@ -807,9 +807,9 @@ def fig_exponent_vs_viscosity(result: dict, out: str, title: Optional[str] = Non
     ax.set_ylabel("pair-separation exponent b")
     n = [g["b"]["n"] for g in groups]
     ax.set_title(title or f"b against viscosity, {min(n) if n else 0}-{max(n) if n else 0} seeds per point", fontsize=9)
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     fig.tight_layout()
-    fig.savefig(out, dpi=130)
+    fig.savefig(out, dpi=130, bbox_inches="tight")
     plt.close(fig)
     return out
 
