@@ -56,15 +56,11 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
       const PetscReal    gx  = ((n10[FP_P] - n00[FP_P]) * (1 - ty) + (n11[FP_P] - n01[FP_P]) * ty) * ihx;
       const PetscReal    gy  = ((n01[FP_P] - n00[FP_P]) * (1 - tx) + (n11[FP_P] - n10[FP_P]) * tx) * ihy;
       const PetscReal    S = PETSC_PI * r[p] * r[p], V = S * h;
-      PetscReal          fpx = 0, fpy = 0; /* ST: the fluid force alone, stored and added */
+      PetscReal          fpx = 0, fpy = 0;                              /* ST: the fluid force alone, stored, then added */
+      PetscReal         *ox = ST ? &fpx : &g->fx[p], *oy = ST ? &fpy : &g->fy[p]; /* else straight into the force */
       if (PF) {
-        if (ST) {
-          fpx -= V * gx * irsc;
-          fpy -= V * gy * irsc;
-        } else {
-          g->fx[p] -= V * gx * irsc;
-          g->fy[p] -= V * gy * irsc;
-        }
+        *ox -= V * gx * irsc;
+        *oy -= V * gy * irsc;
       }
       if (PD) { /* fluid velocity from Darcy: v_f = u - (kappa/mu) grad p / phi, u the grain velocity
                    field: with the implicit coupling its value at the end of the interval, W - AB grad p */
@@ -73,13 +69,8 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
         const PetscReal ux = w00 * n00[FP_WX] + w10 * n10[FP_WX] + w01 * n01[FP_WX] + w11 * n11[FP_WX] - ab * gx;
         const PetscReal uy = w00 * n00[FP_WY] + w10 * n10[FP_WY] + w01 * n01[FP_WY] + w11 * n11[FP_WY] - ab * gy;
         const PetscReal cp = c / phi, k = cpd * S * irsc;
-        if (ST) {
-          fpx -= k * (ux - cp * gx);
-          fpy -= k * (uy - cp * gy);
-        } else {
-          g->fx[p] -= k * (ux - cp * gx);
-          g->fy[p] -= k * (uy - cp * gy);
-        }
+        *ox -= k * (ux - cp * gx);
+        *oy -= k * (uy - cp * gy);
       }
       if (ST) {
         g->ffx[p] = fpx;
