@@ -778,8 +778,9 @@ THESIS_B = ((1.82e-5, 7.3e-5, 1.0, "thesis: b = 1.0 (ballistic)"), (1.28e-4, 4.4
 def fig_exponent_vs_viscosity(result: dict, out: str, title: Optional[str] = None) -> str:
     """The exponent b against the viscosity (beyond the thesis: issue 13.4), from
     :func:`pair_exponents`: every run's b (small dots), each group's mean with its
-    standard error over the seeds (or the run's own se for a single seed), the
-    early and late exponents of the two-segment fit, and the thesis' values over
+    standard error over the seeds (no bar for a single seed), the early and late
+    exponents of the two-segment fit, the intermediate exponent
+    (:func:`gritpy.mixing.intermediate_exponent`), and the thesis' values over
     the viscosity ranges it gives them for (fig. 6.5)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.2, 4.6))

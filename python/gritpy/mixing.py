@@ -462,10 +462,13 @@ def intermediate_exponent(t, y, skip: int = 1, width: float = 2.0) -> dict:
     d ln y / d ln t near 2 for a displacement), the instability later makes
     the separation grow faster than any power (the slope's maximum); between
     the two the slope has its minimum.  Returns the power-law fit of y over a
-    window of ``width`` in time centred (in log t) on that minimum, searched
-    after the first ``skip`` frames with t > 0 and before the slope's maximum:
-    dict(b, se_b, t_star, tmin, tmax, slope_min, slope_max, t_slope_max).
-    Raises ValueError if there are too few frames."""
+    window of ``width`` in time centred (in log t) on that minimum, widened to
+    at least the frames on either side of it, the minimum searched after the
+    first ``skip`` frames with t > 0 and before the slope's maximum:
+    dict(b, se_b, t_star, tmin, tmax, n, slope_min, slope_max, t_slope_max).
+    Raises ValueError if there are too few frames, or if there is no such
+    regime (the slope's maximum at the first frame searched, or its minimum
+    there: a slope that never falls after the release)."""
     t = np.asarray(t, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
     s = local_slope(t, y)
