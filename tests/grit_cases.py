@@ -30,6 +30,7 @@ import sys
 import h5py
 import numpy as np
 
+TOP = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
            OMPI_MCA_rmaps_base_oversubscribe="1")
 
@@ -1117,11 +1118,38 @@ def case_stop(args):
     assert r.returncode != 0 and "-stop_floor_distance" in r.stdout and "at once" in r.stdout, r.stdout[-2000:]
 
 
+def case_viscous_friction(args):
+    """A packing held by plate friction in a very viscous fluid (runs/glycerol-small.opts at
+    mu = 100 and 1000 Pa s, every solve implicit, drag time 1e-4 ... 1e-5 dt) barely moves:
+    its centre of mass over [T/2, T] must fall at most at the Darcy plug speed of its
+    permeability (the friction may hold it back, so from 0), with the stress test's allowance
+    for the contacts' unloading, which is itself capped by the plug speed (the verdict of
+    runs/bench/stability/viscosity.py, without the noise allowance). The plug falls at
+    2.4e-9 and 2.4e-10 m/s there; before the friction entered the sub-grid drag and the
+    stopped grains' pressure response (docs/model.md) the packing rose at 1.8-2.2e-7 m/s.
+    1 rank at 1000 Pa s, 2 ranks at 100 Pa s."""
+    sys.path.insert(0, os.path.join(TOP, "runs", "bench", "stability"))
+    import viscosity as vs
+    scene = os.path.join(TOP, "runs", "glycerol-small.opts")
+    o = vs.opts_of(scene)
+    T = 0.005
+    for mu, n in ((1000.0, 1), (100.0, 2)):
+        d = os.path.join(args.workdir, "viscous_friction", f"mu{mu:g}")
+        shutil.rmtree(d, ignore_errors=True)
+        run(args, n, ["-options_file", scene, "-fluid_viscosity", repr(mu), "-dem_t_final", repr(T), "-out_interval", repr(T / 2),
+                      "-out_dir", d, "-init_cache_dir", os.path.join(args.workdir, "viscous_friction", "cache")])
+        v, se, snap0 = vs.fall_speed(d)
+        lo, hi, _, _ = vs.bounds(snap0, o, mu, T)
+        allow = min(vs.unloading(snap0) / T, hi)
+        print(f"viscous_friction mu = {mu:g} Pa s, {n} rank(s): fall speed {v:.3e} m/s, Darcy plug [{lo:.3e}, {hi:.3e}], allowance {allow:.1e}")
+        assert -allow <= v <= hi + allow, f"mu = {mu:g} Pa s: the friction-held packing moves at {v:.3e} m/s, outside [{-allow:.2e}, {hi + allow:.2e}]"
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "pack", "badoptions", "fluid_parallel", "compressible", "scenes", "cache",
                                      "restart", "restart_compressible", "crash", "signals", "guards", "diskfull",
-                                     "ownership", "damage", "largegrains", "validation", "stop"])
+                                     "ownership", "damage", "largegrains", "validation", "stop", "viscous_friction"])
     ap.add_argument("--grit", required=True)
     ap.add_argument("--mpiexec", default="mpiexec")
     ap.add_argument("--workdir", default="test-work")

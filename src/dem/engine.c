@@ -188,7 +188,11 @@ static inline PetscReal FloorVelocity(const GritDem *dem) { return dem->mode == 
 
 /* Plate friction in each half kick, as a limiter in velocity space: the speed falls by at most
  * dt/2 * F_cap/m and never reverses, so a grain whose driving force is below the cap stays at
- * rest (static) and a sliding grain is decelerated by the full Coulomb force (kinetic). */
+ * rest (static) and a sliding grain is decelerated by the full Coulomb force (kinetic). With the
+ * sub-grid drag (SG) the friction is a force inside the relaxation over the half kick, so it takes
+ * off c F_cap/m (c = (1 - E) tau, dt/2 for tau >> dt/2): a grain at rest stays so while its force
+ * relative to its cell's mean is below the cap; the mean's friction is in the deposited mean
+ * acceleration (forces.c). */
 static inline __attribute__((always_inline)) void Limit(PetscReal *vx, PetscReal *vy, PetscReal dv)
 {
   const PetscReal s = PetscSqrtReal(*vx * *vx + *vy * *vy);
@@ -223,7 +227,7 @@ static inline __attribute__((always_inline)) void FinalKickKernel(GritGrains *g,
     ax[i] = fx[i] * minv[i];
     ay[i] = fy[i] * minv[i];
     HalfKick(g, i, hdt, ax[i], ay[i], 0, &vx[i], &vy[i], SG);
-    if (FR) Limit(&vx[i], &vy[i], hdt * fc[i] * minv[i]);
+    if (FR) Limit(&vx[i], &vy[i], (SG ? g->sgc[i] : hdt) * fc[i] * minv[i]);
   }
 }
 
@@ -236,13 +240,13 @@ static inline __attribute__((always_inline)) PetscReal KickDriftKernel(GritGrain
   PetscReal        maxd2 = 0;
   for (PetscInt i = 0; i < g->nown; i++) {
     HalfKick(g, i, hdt, ax[i], ay[i], hdt, &vx[i], &vy[i], SG); /* the mean was kicked once since the deposit */
-    if (FR) Limit(&vx[i], &vy[i], hdt * fc[i] * minv[i]);
+    if (FR) Limit(&vx[i], &vy[i], (SG ? g->sgc[i] : hdt) * fc[i] * minv[i]);
     x[i] += dt * vx[i];
     y[i] += dt * vy[i];
     vpx[i] = vx[i];
     vpy[i] = vy[i];
     HalfKick(g, i, hdt, ax[i], ay[i], dt, &vpx[i], &vpy[i], SG); /* twice */
-    if (FR) Limit(&vpx[i], &vpy[i], hdt * fc[i] * minv[i]);
+    if (FR) Limit(&vpx[i], &vpy[i], (SG ? g->sgc[i] : hdt) * fc[i] * minv[i]);
     {
       const PetscReal dx = x[i] - x0[i], dy = y[i] - y0[i], d2 = dx * dx + dy * dy;
       maxd2 = (d2 > maxd2 || d2 != d2) ? d2 : maxd2; /* a NaN stays: the caller sees it */

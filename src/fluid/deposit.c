@@ -36,7 +36,8 @@ typedef struct {
  * would not, and the pressure equation would lose its compatibility). With plate friction (FR)
  * the prediction is that of the friction limiter over the interval, linearised about the end
  * velocity with the last pressure: a grain whose speed the cap theta Delta F_cap/m would stop
- * stays (w = 0, no response), a sliding one loses theta Delta F_cap/m along its motion. The
+ * stays at rest under that pressure and responds to its change (v_end = r (grad p_last - grad p)),
+ * a sliding one loses theta Delta F_cap/m along its motion. The
  * explicit coupling deposits the predicted velocities vp. held: the fields of the last solve,
  * for tau and the last pressure gradient at the grain. */
 static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFluid fl, const GritDem *dem, PetscReal Delta, const Held *held, PetscReal tot[3], const int IMP, const int FR)
@@ -72,12 +73,14 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
       PetscReal          ad = FittedTheta(Delta * (itau + ipd)) * Delta;
       wvx = vx[p] + ad * fx[p] * minv[p];
       wvy = vy[p] + ad * fy[p] * minv[p];
+      PetscBool stuck = PETSC_FALSE;
+      PetscReal gx = 0, gy = 0;
       if (FR) {
-        const PetscReal gx = ((n10[GF_P] - n00[GF_P]) * (1 - ty) + (n11[GF_P] - n01[GF_P]) * ty) * ihx;
-        const PetscReal gy = ((n01[GF_P] - n00[GF_P]) * (1 - tx) + (n11[GF_P] - n10[GF_P]) * tx) * ihy;
+        gx = ((n10[GF_P] - n00[GF_P]) * (1 - ty) + (n11[GF_P] - n01[GF_P]) * ty) * ihx;
+        gy = ((n01[GF_P] - n00[GF_P]) * (1 - tx) + (n11[GF_P] - n10[GF_P]) * tx) * ihy;
         const PetscReal c  = ad / (rhoe * rsf); /* the last pressure force over the interval, per unit gradient */
         const PetscReal ex = wvx - c * gx, ey = wvy - c * gy, e = PetscSqrtReal(ex * ex + ey * ey), dv = ad * fcap[p] * minv[p];
-        if (e <= dv) wvx = wvy = ad = 0;
+        if (e <= dv) stuck = PETSC_TRUE;
         else {
           wvx -= dv * ex / e;
           wvy -= dv * ey / e;
@@ -89,6 +92,10 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
         wvy *= s;
         /* v_end = w - r grad p: the pressure force and the plate drag of the Darcy fluid velocity over the interval */
         rp = ad * s * (1 / (rhoe * rsf) - kmu * ipd / phi);
+        if (stuck) { /* at rest with the last pressure: v_end = r (grad p_last - grad p) */
+          wvx = rp * gx;
+          wvy = rp * gy;
+        }
       }
     }
     {

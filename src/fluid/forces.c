@@ -95,7 +95,7 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
  * mean with ab, so a uniform motion is untouched and only the motion within a cell relaxes.
  * ushift: the mean is stored as u - ushift ab, for the engine's first half kick, which assumes a
  * final kick since the deposit (h) and at t0 has none (so there ushift = h). */
-static PetscErrorCode SubgridKernel(GritFluid fl, GritGrains *g, PetscReal hdt, PetscReal ushift)
+static inline __attribute__((always_inline)) PetscErrorCode SubgridKernel(GritFluid fl, GritGrains *g, PetscReal hdt, PetscReal ushift, const int FR)
 {
   const GritDomain *dom = fl->dom;
   const PetscReal  *a = fl->fpack;
@@ -111,7 +111,14 @@ static PetscErrorCode SubgridKernel(GritFluid fl, GritGrains *g, PetscReal hdt, 
   for (PetscInt p = 0; p < g->nown; p++) {
     PetscInt        i, j;
     PetscReal       tx, ty;
-    const PetscReal V = PETSC_PI * r[p] * r[p] * h, ax = fx[p] * minv[p], ay = fy[p] * minv[p];
+    const PetscReal V = PETSC_PI * r[p] * r[p] * h;
+    PetscReal       ax = fx[p] * minv[p], ay = fy[p] * minv[p];
+    if (FR) { /* the plate friction a plain half kick would apply: the mean is kicked by what is left */
+      const PetscReal zx = vx[p] + hdt * ax, zy = vy[p] + hdt * ay, z = PetscSqrtReal(zx * zx + zy * zy), dv = hdt * g->fcap[p] * minv[p];
+      const PetscReal f = z > dv ? dv / z : 1;
+      ax -= f * zx / hdt;
+      ay -= f * zy / hdt;
+    }
     GritGridCell(x[p], y[p], ihx, ihy, dom->Mx, dom->My, &i, &j, &tx, &ty);
     {
       const PetscReal w[4]  = {(1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty};
@@ -166,19 +173,23 @@ static PetscErrorCode SubgridKernel(GritFluid fl, GritGrains *g, PetscReal hdt, 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* auto: with the implicit coupling, and not with plate friction: the friction limiter acts on each
-   grain's whole velocity after the kick, the mean kick of the sub-grid drag gives a grain its
-   cell's mean acceleration, and the two together made the small glycerol scene's packing rise
-   (measured at 10 Pa s: -7.3e-7 m/s against -2.4e-7 without the drag and +2.2e-8 for the plug;
-   docs/performance.md, stress test) */
-static PetscBool SubgridOn(GritFluid fl, const GritDem *dem) { return (PetscBool)(fl->on && (fl->subgrid == GRIT_SUBGRID_ON || (fl->subgrid == GRIT_SUBGRID_AUTO && fl->implicit && !dem->pl.on))); }
+/* auto: with the implicit coupling. With plate friction the deposited mean acceleration is what a
+   plain half kick would leave after the friction (SubgridKernel), and the engine's limiter takes
+   off c F_cap/m, the friction over the relaxation (engine.c); without both the mean kick gave the
+   grains of a friction-held packing their cell's unbalanced force, and it rose (10 Pa s, small
+   glycerol scene: -7.3e-7 m/s against +2.2e-8 for the plug; docs/performance.md, stress test) */
+static PetscBool SubgridOn(GritFluid fl, const GritDem *dem) { return (PetscBool)(fl->on && (fl->subgrid == GRIT_SUBGRID_ON || (fl->subgrid == GRIT_SUBGRID_AUTO && fl->implicit))); }
 
 /* the sub-grid drag of the grains for the next half kicks (each step; a restart reads them from the checkpoint) */
 static PetscErrorCode SubgridPrime(GritFluid fl, GritDem *dem)
 {
   PetscFunctionBeginUser;
   dem->subgrid = (PetscBool)(SubgridOn(fl, dem) && dem->mode == GRIT_DEM_RUN);
-  if (dem->subgrid) PetscCall(SubgridKernel(fl, &dem->gr, 0.5 * dem->dt, dem->t_forces == dem->t ? 0.5 * dem->dt : 0));
+  if (dem->subgrid) {
+    const PetscReal hdt = 0.5 * dem->dt, ushift = dem->t_forces == dem->t ? hdt : 0;
+    if (dem->pl.on) PetscCall(SubgridKernel(fl, &dem->gr, hdt, ushift, 1)); /* dem->subgrid implies the run mode */
+    else PetscCall(SubgridKernel(fl, &dem->gr, hdt, ushift, 0));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
