@@ -1,0 +1,145 @@
+#!/usr/bin/env python3
+"""A speed-up against the thesis observables, over seeds (issue 12 item 3; docs/performance.md).
+
+    /usr/bin/python3 runs/bench/workprec/observables.py \\
+        --variant reference out/thesis/visc-0.0182-strip out/thesis/visc-0.0182-strip+s2 ... \\
+        --variant "overlap 2 %" out/thesis-ov0.02/visc-0.0182-strip ... [--json F] [-o F.png]
+
+Each --variant is a label and the run directories of its seeds (the same scene, each seed its
+own packing); the first variant is the reference. Per run, from its snapshots (gritpy):
+
+* t_floor: the time the lowest grain first comes within 1 d of the floor (to the output
+  interval; the runs of the campaign stop there, -stop_floor_distance);
+* the pair-separation exponent b of fig. 6.5 (pairs closer than 2 d at t = 0, stopped when the
+  first grain of the set is 10 d above the floor, fitted over the last decade): the mean
+  distance <|r_ij|> of the first two grain rows (the thesis' 600 of 180 000, scaled) and of 600
+  grains (the thesis' count), and the intermediate exponent of the pair vector
+  <|r_ij(t) - r_ij(0)|> of the 600;
+* the excess path r (eq. 6.2) of the lowest grains (the thesis' 8000 of 180 000, scaled) where
+  their centre of mass has dropped by 0.1 and 0.2 cm;
+* the drop of the whole packing's centre of mass at 40 ms (in d).
+
+Per variant: the mean over the seeds, the standard deviation (the run-to-run spread) and the
+standard error. A variant's observable is "within the spread" when its mean lies within one
+standard deviation of the reference seeds of the reference mean (the criterion of issue 12:
+the observables stay within the run-to-run spread of the reference).
+"""
+import argparse
+import functools
+import glob
+import json
+import math
+import os
+import sys
+
+import h5py
+import numpy as np
+
+TOP = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+sys.path.insert(0, os.path.join(TOP, "python"))
+
+from gritpy.figures import _mixing_series, pair_analysis  # noqa: E402
+from gritpy.mixing import excess_path_length, scaled_count  # noqa: E402
+
+DROPS = (0.1e-2, 0.2e-2)  # m, the excess path where the lowest grains' COM has dropped this far
+T_COM = 0.04  # s
+
+
+def snapshots(d):
+    return sorted(glob.glob(os.path.join(d, "snap_*.h5")))
+
+
+@functools.lru_cache(maxsize=None)
+def floor_and_com(d):
+    t, low, com = [], [], []
+    for f in snapshots(d):
+        with h5py.File(f, "r") as h:
+            y = h["grains/position"][()][:, 1]
+            r = h["grains/radius"][()].ravel()
+            dm = float(h.attrs["grain_diameter"])
+            t.append(float(h.attrs["time"]))
+            low.append(float(np.min(y - r)))
+            com.append(float(np.sum(r * r * y) / np.sum(r * r)))
+    t, low, com = np.array(t), np.array(low), np.array(com)
+    hit = float(t[np.argmax(low < dm)]) if np.any(low < dm) else float("nan")
+    drop = float((com[0] - np.interp(T_COM, t, com)) / dm) if t[-1] >= T_COM else float("nan")
+    return hit, drop
+
+
+@functools.lru_cache(maxsize=None)
+def excess_at(d):
+    with h5py.File(snapshots(d)[0], "r") as h:
+        total = h["grains/position"].shape[0]
+    n = scaled_count(None, total, 8000).count
+    e = excess_path_length(_mixing_series(d, n), n=n, frame_interval="all")
+    out = []
+    for x in DROPS:
+        out.append(float(np.interp(x, e["drop"], e["excess"])) if e["drop"][-1] >= x else float("nan"))
+    return tuple(out)
+
+
+def pair_b(d, kind, m, which):
+    a = pair_analysis(d, kind=kind, m=m, bootstrap=0)
+    if which == "fit":
+        return a["fits"][a["kind"]].get("b")
+    return a["intermediate"][a["kind"]].get("b")
+
+
+OBS = [
+    ("t_floor (s)", lambda d: floor_and_com(d)[0]),
+    ("COM drop at 40 ms (d)", lambda d: floor_and_com(d)[1]),
+    ("b, mean distance, 2 rows (600 of 180 000 scaled)", lambda d: pair_b(d, "mean", None, "fit")),
+    ("b, mean distance, 600 grains", lambda d: pair_b(d, "mean", 600, "fit")),
+    ("b, pair vector, 600 grains, intermediate", lambda d: pair_b(d, "vector", 600, "intermediate")),
+    ("excess r at 0.1 cm drop (cm)", lambda d: 100 * excess_at(d)[0]),
+    ("excess r at 0.2 cm drop (cm)", lambda d: 100 * excess_at(d)[1]),
+]
+
+
+def spread(v):
+    v = [x for x in v if x is not None and not (isinstance(x, float) and math.isnan(x))]
+    if not v:
+        return dict(mean=float("nan"), std=float("nan"), se=float("nan"), n=0)
+    m = float(np.mean(v))
+    s = float(np.std(v, ddof=1)) if len(v) > 1 else float("nan")
+    return dict(mean=m, std=s, se=s / math.sqrt(len(v)) if len(v) > 1 else float("nan"), n=len(v))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--variant", nargs="+", action="append", required=True, metavar=("LABEL", "RUN"),
+                    help="a label and the run directories of its seeds (repeat; the first is the reference)")
+    ap.add_argument("--json", help="write the per-run values and the table to this file")
+    a = ap.parse_args()
+    for v in a.variant:
+        if len(v) < 2:
+            ap.error(f"--variant {v[0]}: give the run directories of its seeds after the label")
+        for d in v[1:]:
+            if not snapshots(d):
+                ap.error(f"--variant {v[0]}: {d} holds no snapshots")
+    per = []
+    for v in a.variant:
+        vals = {name: [f(d) for d in v[1:]] for name, f in OBS}
+        per.append(dict(label=v[0], runs=v[1:], values=vals, stats={k: spread(x) for k, x in vals.items()}))
+    ref = per[0]["stats"]
+    head = "| observable | " + " | ".join(f"{p['label']} ({len(p['runs'])} seeds): mean ± std" for p in per) + " |"
+    print(head)
+    print("|---" * (len(per) + 1) + "|")
+    for name, _ in OBS:
+        cells = []
+        for i, p in enumerate(per):
+            s = p["stats"][name]
+            c = f"{s['mean']:.4g} ± {s['std']:.2g}"
+            if i > 0 and not math.isnan(ref[name]["std"]):
+                ok = abs(s["mean"] - ref[name]["mean"]) <= ref[name]["std"]
+                c += " (within)" if ok else " (**outside**)"
+            cells.append(c)
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump(per, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
