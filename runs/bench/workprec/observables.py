@@ -20,7 +20,8 @@ own packing); the first variant is the reference. Per run, from its snapshots (g
 * the drop of the whole packing's centre of mass at 40 ms (in d).
 
 Per variant: the mean over the seeds, the standard deviation (the run-to-run spread) and the
-standard error. A variant's observable is "within the spread" when its mean lies within one
+standard error (with "(n of N)" where only n of the N seeds give a value: the intermediate
+exponent needs a local slope that falls after the release). A variant's observable is "within the spread" when its mean lies within one
 standard deviation of the reference seeds of the reference mean (the criterion of issue 12:
 the observables stay within the run-to-run spread of the reference).
 """
@@ -129,7 +130,7 @@ def main():
         cells = []
         for i, p in enumerate(per):
             s = p["stats"][name]
-            c = f"{s['mean']:.4g} ± {s['std']:.2g}"
+            c = f"{s['mean']:.4g} ± {s['std']:.2g}" + (f" ({s['n']} of {len(p['runs'])})" if s["n"] < len(p["runs"]) else "")
             if i > 0 and not math.isnan(ref[name]["std"]):
                 ok = abs(s["mean"] - ref[name]["mean"]) <= ref[name]["std"]
                 c += " (within)" if ok else " (**outside**)"
