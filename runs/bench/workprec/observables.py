@@ -40,7 +40,7 @@ TOP = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.ab
 sys.path.insert(0, os.path.join(TOP, "python"))
 
 from gritpy.figures import _mixing_series, pair_analysis  # noqa: E402
-from gritpy.mixing import excess_path_length, scaled_count  # noqa: E402
+from gritpy.mixing import excess_path_length, scaled_count, seed_spread  # noqa: E402
 
 DROPS = (0.1e-2, 0.2e-2)  # m, the excess path where the lowest grains' COM has dropped this far
 T_COM = 0.04  # s
@@ -97,15 +97,6 @@ OBS = [
 ]
 
 
-def spread(v):
-    v = [x for x in v if x is not None and not (isinstance(x, float) and math.isnan(x))]
-    if not v:
-        return dict(mean=float("nan"), std=float("nan"), se=float("nan"), n=0)
-    m = float(np.mean(v))
-    s = float(np.std(v, ddof=1)) if len(v) > 1 else float("nan")
-    return dict(mean=m, std=s, se=s / math.sqrt(len(v)) if len(v) > 1 else float("nan"), n=len(v))
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--variant", nargs="+", action="append", required=True, metavar=("LABEL", "RUN"),
@@ -121,7 +112,7 @@ def main():
     per = []
     for v in a.variant:
         vals = {name: [f(d) for d in v[1:]] for name, f in OBS}
-        per.append(dict(label=v[0], runs=v[1:], values=vals, stats={k: spread(x) for k, x in vals.items()}))
+        per.append(dict(label=v[0], runs=v[1:], values=vals, stats={k: seed_spread(x) for k, x in vals.items()}))
     ref = per[0]["stats"]
     head = "| observable | " + " | ".join(f"{p['label']} ({len(p['runs'])} seeds): mean ± std" for p in per) + " |"
     print(head)
