@@ -200,6 +200,10 @@ PetscErrorCode GritDemStateModule(GritDem *, GritStateModule *); /* checkpoint: 
 PetscErrorCode GritGrainsToIdOrder(GritDem *, PetscInt bs, const PetscReal *c0, const PetscReal *c1, Vec *glob);
 PetscErrorCode GritGrainsFromIdOrder(GritDem *, Vec glob, PetscInt bs, PetscReal *c0, PetscReal *c1);
 
+/* The plate-friction limiter (engine.c): the fraction of a speed s that a decrement dv of the
+ * speed keeps (never reversing); the sub-grid drag's mean acceleration uses it too (forces.c). */
+static inline PetscReal GritPlateKeep(PetscReal s, PetscReal dv) { return s > dv ? 1 - dv / s : 0; }
+
 /* "inside the cell": the centre within the walls widened by margin (0: strictly inside; a_max:
    not entirely beyond a wall, as soft walls let a centre pass a wall a little) */
 static inline PetscBool GritDemInside(const GritDem *dem, PetscReal x, PetscReal y, PetscReal margin)

@@ -195,8 +195,7 @@ static inline PetscReal FloorVelocity(const GritDem *dem) { return dem->mode == 
  * acceleration (forces.c). */
 static inline __attribute__((always_inline)) void Limit(PetscReal *vx, PetscReal *vy, PetscReal dv)
 {
-  const PetscReal s = PetscSqrtReal(*vx * *vx + *vy * *vy);
-  const PetscReal f = s > dv ? 1 - dv / s : 0;
+  const PetscReal f = GritPlateKeep(PetscSqrtReal(*vx * *vx + *vy * *vy), dv);
   *vx *= f;
   *vy *= f;
 }

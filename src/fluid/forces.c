@@ -114,8 +114,8 @@ static inline __attribute__((always_inline)) PetscErrorCode SubgridKernel(GritFl
     const PetscReal V = PETSC_PI * r[p] * r[p] * h;
     PetscReal       ax = fx[p] * minv[p], ay = fy[p] * minv[p];
     if (FR) { /* the plate friction a plain half kick would apply: the mean is kicked by what is left */
-      const PetscReal zx = vx[p] + hdt * ax, zy = vy[p] + hdt * ay, z = PetscSqrtReal(zx * zx + zy * zy), dv = hdt * g->fcap[p] * minv[p];
-      const PetscReal f = z > dv ? dv / z : 1;
+      const PetscReal zx = vx[p] + hdt * ax, zy = vy[p] + hdt * ay;
+      const PetscReal f = 1 - GritPlateKeep(PetscSqrtReal(zx * zx + zy * zy), hdt * g->fcap[p] * minv[p]);
       ax -= f * zx / hdt;
       ay -= f * zy / hdt;
     }
