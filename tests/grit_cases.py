@@ -1127,7 +1127,8 @@ def case_viscous_friction(args):
     runs/bench/stability/viscosity.py, without the noise allowance). The plug falls at
     2.4e-9 and 2.4e-10 m/s there; before the friction entered the sub-grid drag and the
     stopped grains' pressure response (docs/model.md) the packing rose at 1.8-2.2e-7 m/s.
-    1 rank at 1000 Pa s, 2 ranks at 100 Pa s."""
+    1 rank at 1000 Pa s, 2 ranks at 100 Pa s. Then the idealised scene without friction: its
+    fall speed must scale as 1/mu between 100 and 1000 Pa s (below)."""
     sys.path.insert(0, os.path.join(TOP, "runs", "bench", "stability"))
     import viscosity as vs
     scene = os.path.join(TOP, "runs", "glycerol-small.opts")
@@ -1143,6 +1144,23 @@ def case_viscous_friction(args):
         allow = min(vs.unloading(snap0) / T, hi)
         print(f"viscous_friction mu = {mu:g} Pa s, {n} rank(s): fall speed {v:.3e} m/s, Darcy plug [{lo:.3e}, {hi:.3e}], allowance {allow:.1e}")
         assert -allow <= v <= hi + allow, f"mu = {mu:g} Pa s: the friction-held packing moves at {v:.3e} m/s, outside [{-allow:.2e}, {hi + allow:.2e}]"
+    # Without friction (runs/small.opts, the idealised scene) the dynamics at tau << dt are Darcy's:
+    # the grains' inertia (tau/dt ~ 1e-4) and the contact damping are negligible, so the fall speed
+    # scales as 1/mu. Measured (2026-12-24): v mu = 3.79e-7 and 3.85e-7 m Pa (1000 and 100 Pa s,
+    # 1.6 % apart); before the implicit coupling followed the sub-grid drag, -2.9e-5 and -2.4e-6
+    # (the packing rose at a speed ~ dt, not ~ 1/mu: 12x apart). Bound: 10 %, and a fall.
+    scene = os.path.join(TOP, "runs", "small.opts")
+    vmu = {}
+    for mu, n in ((1000.0, 1), (100.0, 2)):
+        d = os.path.join(args.workdir, "viscous_friction", f"small-mu{mu:g}")
+        shutil.rmtree(d, ignore_errors=True)
+        run(args, n, ["-options_file", scene, "-fluid_viscosity", repr(mu), "-dem_t_final", repr(T), "-out_interval", repr(T / 2),
+                      "-out_dir", d, "-init_cache_dir", os.path.join(args.workdir, "viscous_friction", "cache")])
+        v, se, snap0 = vs.fall_speed(d)
+        vmu[mu] = v * mu
+        print(f"viscous_friction small scene, mu = {mu:g} Pa s, {n} rank(s): fall speed {v:.3e} m/s, v mu = {v * mu:.3e} m Pa")
+    a, b = vmu[1000.0], vmu[100.0]
+    assert a > 0 and b > 0 and abs(a - b) <= 0.1 * max(a, b), f"small scene: v mu = {a:.3e} (1000 Pa s) and {b:.3e} m Pa (100 Pa s): not the Darcy scaling (10 %) of a falling packing"
 
 
 def main():

@@ -111,8 +111,16 @@ static PetscErrorCode Plug(PetscInt *fails)
  * (10 node spacings from the band's edges, whose disturbance is below 1e-4 there, as above) must
  * follow it within 1e-4 |U| at every step; for tau = dt/100 the band is at U (to e^-100) after
  * two steps: the terminal speed of a plug in one solve interval. */
-/* The band of the plug tests: 32 x 48 grains at half the node spacing in a 17 x 97-node cell, no
- * contacts; with -fluid_coupling `coupling` and, if mu > 0, that viscosity */
+/* The band of the plug tests: 32 x 80 grains at half the node spacing (40 node spacings, from 40 h)
+ * in a 17 x 97-node cell, no contacts; with -fluid_coupling `coupling` and, if mu > 0, that
+ * viscosity. Interior grains: BAND_EDGE rows (15 node spacings) from the band's edges. The edges'
+ * own disturbance (free grains where the solid fraction drops: up to 0.7 |U| in the edge rows)
+ * spreads inwards with the sub-grid drag at tau < dt, whose relaxation towards the bilinear mean
+ * velocity smooths the velocities over about one node spacing per step, and which the implicit
+ * prediction now follows (docs/model.md): after 20 steps at tau = 0.076 dt it was 1.3e-4 |U| at 10
+ * node spacings, where the 48-row band had its interior. */
+#define BAND_ROWS 80
+#define BAND_EDGE 30
 typedef struct {
   PetscReal hx, hy, a, dt, rs, kappa;
   PetscInt  nx, ny;
@@ -124,7 +132,7 @@ static PetscErrorCode BandSim(const char *coupling, PetscReal mu, PetscReal msca
   char            opts[1024];
   PetscFunctionBeginUser;
   b->nx = 32;
-  b->ny = 48;
+  b->ny = BAND_ROWS;
   PetscCall(PetscSNPrintf(opts, sizeof(opts), "-cell_width %.17g -cell_height %.17g -grain_diameter %.17g -grain_spread 0 -grain_density 2500 -fluid_density 1065 -fluid_model darcy -grain_stiffness 50 -init_type none -da_grid_x 17 -da_grid_y 97 -pressure_ksp_rtol 1e-12 -dem_steps_per_contact 20 -fluid_coupling %s -grain_count %d",
                           16 * 2.5 * d, 96 * 2.5 * d, d, coupling, (int)(b->nx * b->ny)));
   if (mu > 0) PetscCall(PetscSNPrintf(opts + strlen(opts), sizeof(opts) - strlen(opts), " -fluid_viscosity %.17g", (double)mu));
@@ -152,7 +160,7 @@ static PetscErrorCode BandInteriorDeviation(GritSim sim, const Band *b, PetscRea
   *dev = 0;
   for (PetscInt i = 0; i < g->nown; i++) {
     const PetscInt row = g->in[GI_ID][i] / b->nx;
-    if (row < 20 || row > b->ny - 21) continue;
+    if (row < BAND_EDGE || row > b->ny - 1 - BAND_EDGE) continue;
     *dev = PetscMax(*dev, PetscAbsReal(g->re[GR_VY][i] - v));
   }
   PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, dev, 1, MPIU_REAL, MPIU_MAX, PETSC_COMM_WORLD));
@@ -329,7 +337,7 @@ static PetscErrorCode SubgridRelax(PetscReal ratio, PetscInt nsteps, PetscInt *f
     PetscCall(GritSimStep(sim));
     for (PetscInt i = 0; i < g->nown; i++) {
       const PetscInt row = g->in[GI_ID][i] / b.nx, col = g->in[GI_ID][i] % b.nx;
-      if (row < 20 || row > b.ny - 21 || col < 6 || col > b.nx - 7) continue;
+      if (row < BAND_EDGE || row > b.ny - 1 - BAND_EDGE || col < 6 || col > b.nx - 7) continue;
       dev = PetscMax(dev, PetscAbsReal(PetscAbsReal(g->re[GR_VX][i]) - expect) / (1e-3 * v0 + 1e-3 * expect));
     }
     PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, &dev, 1, MPIU_REAL, MPIU_MAX, PETSC_COMM_WORLD));

@@ -23,11 +23,11 @@ static inline PetscReal FittedTheta(PetscReal r)
 
 /* The node fields the deposition needs of the last ones (rs, kappa/mu) at a grain, bilinearly */
 typedef struct {
-  const PetscScalar *a;
+  const PetscScalar *a, *sg; /* sg: the grains' mean velocity and non-fluid acceleration on the nodes (SG) */
   PetscInt           gxs, gys, gxm;
 } Held;
 
-/* IMP, FR (compile-time constants at each call): the implicit coupling deposits, besides the
+/* IMP, FR, SG (compile-time constants at each call): the implicit coupling deposits, besides the
  * velocity v (the half-step velocity, the output's grain velocity), the end-of-interval velocity
  * w = s (v + theta Delta a) of each grain, a = F/m the acceleration of the non-fluid forces, theta
  * fitted to the drag time at the grain and s the plate-drag factor (docs/model.md, "Implicit
@@ -37,10 +37,17 @@ typedef struct {
  * the prediction is that of the friction limiter over the interval, linearised about the end
  * velocity with the last pressure: a grain whose speed the cap theta Delta F_cap/m would stop
  * stays at rest under that pressure and responds to its change (v_end = r (grad p_last - grad p)),
- * a sliding one loses theta Delta F_cap/m along its motion. The
+ * a sliding one loses theta Delta F_cap/m along its motion. With the sub-grid drag (SG, without
+ * friction) the prediction is the drag's own: the grains' mean velocity u and mean acceleration
+ * ab (the non-fluid forces plus the pressure force of the last solve, deposited and interpolated
+ * as the drag does) over the interval, the velocity relative to u relaxed by E = exp(-Delta/tau)
+ * and the force relative to the mean by theta (1 - E) tau, linearised about the last pressure
+ * (the grain's own response r to its change). Without friction the grain term also carries the
+ * flux of phi u (weight gs = 1/rs at the grain: f = f3d sum S v . grad s / rs), the node flux of
+ * phi W is not used, and the coefficient is kappa/mu alone (docs/model.md, "Implicit drag"). The
  * explicit coupling deposits the predicted velocities vp. held: the fields of the last solve,
  * for tau and the last pressure gradient at the grain. */
-static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFluid fl, const GritDem *dem, PetscReal Delta, const Held *held, PetscReal tot[3], const int IMP, const int FR)
+static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFluid fl, const GritDem *dem, PetscReal Delta, const Held *held, PetscReal tot[3], const int IMP, const int FR, const int SG)
 {
   const GritDomain *dom = fl->dom;
   const GritGrains *g   = &dem->gr;
@@ -57,7 +64,7 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
   PetscCall(DMDAVecGetArrayDOF(fl->daf, fl->Gloc, &a));
   for (PetscInt p = 0; p < g->nown; p++) {
     PetscInt        i, j;
-    PetscReal       tx, ty, wvx = vx[p], wvy = vy[p], rp = 0;
+    PetscReal       tx, ty, wvx = vx[p], wvy = vy[p], rp = 0, gs = 1; /* gs: the weight of the grain's rate of change of the deposited area (1/rs at the grain when implicit) */
     const PetscReal S = PETSC_PI * r[p] * r[p], V = S * h;
     GritGridCell(x[p], y[p], ihx, ihy, dom->Mx, dom->My, &i, &j, &tx, &ty);
     PetscCheck(i >= gxs && i + 1 < gxs + gxm && j >= gys && j + 1 < gys + gym, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Grain %" PetscInt_FMT " at (%g, %g) m is outside the ghosted grid of its rank", g->in[GI_ID][p], (double)x[p], (double)y[p]);
@@ -70,9 +77,24 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
       const PetscReal    rsf = PetscMax(rs, rsmin), phi = 1 - PetscMin(rs, rsmax);
       const PetscReal    rhoe = fl->mscale * (fl->rho_m + rhof * phi / rsf);
       const PetscReal    itau = 1 / (rhoe * kmu * rsf), ipd = cpd / (rsf * rhoe);
-      PetscReal          ad = FittedTheta(Delta * (itau + ipd)) * Delta;
-      wvx = vx[p] + ad * fx[p] * minv[p];
-      wvy = vy[p] + ad * fy[p] * minv[p];
+      const PetscReal    th = FittedTheta(Delta * (itau + ipd)), ad = th * Delta;
+      if (!FR) gs = 1 / PetscMax(rs, 1e-2);
+      if (SG) { /* the sub-grid drag relaxes the velocity relative to the grains' mean (ab with the pressure force of the last solve) over the interval */
+        const PetscScalar *m00 = held->sg + SG_NF * ((j - held->gys) * held->gxm + (i - held->gxs)), *m10 = m00 + SG_NF, *m01 = m00 + SG_NF * held->gxm, *m11 = m01 + SG_NF;
+        const PetscReal    ux = PetscRealPart(w00 * m00[SG_UX] + w10 * m10[SG_UX] + w01 * m01[SG_UX] + w11 * m11[SG_UX]);
+        const PetscReal    uy = PetscRealPart(w00 * m00[SG_UY] + w10 * m10[SG_UY] + w01 * m01[SG_UY] + w11 * m11[SG_UY]);
+        const PetscReal    abx = PetscRealPart(w00 * m00[SG_AX] + w10 * m10[SG_AX] + w01 * m01[SG_AX] + w11 * m11[SG_AX]);
+        const PetscReal    aby = PetscRealPart(w00 * m00[SG_AY] + w10 * m10[SG_AY] + w01 * m01[SG_AY] + w11 * m11[SG_AY]);
+        const PetscReal    E = PetscExpReal(-Delta * itau);
+        PetscReal          alx, aly;
+        GritFluidHeldPressureAccel(fl->fpack, held->gxs, held->gys, held->gxm, i, j, tx, ty, ihx, ihy, rsmin, V * minv[p], &alx, &aly);
+        const PetscReal    cr = -th * expm1(-Delta * itau) / itau; /* the factor of the grain's own force relative to the mean */
+        wvx = ux + ad * abx + E * (vx[p] - ux) + cr * (fx[p] * minv[p] + alx - abx) - ad * alx;
+        wvy = uy + ad * aby + E * (vy[p] - uy) + cr * (fy[p] * minv[p] + aly - aby) - ad * aly;
+      } else {
+        wvx = vx[p] + ad * fx[p] * minv[p];
+        wvy = vy[p] + ad * fy[p] * minv[p];
+      }
       PetscBool stuck = PETSC_FALSE;
       PetscReal gx = 0, gy = 0;
       if (FR) {
@@ -109,7 +131,7 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
         n[GF_KMU] += w[k] * V; /* weight of the velocity average, converted below */
         n[GF_UX] += w[k] * V * vx[p];
         n[GF_UY] += w[k] * V * vy[p];
-        n[GF_DRS] += S * (wx[k] * wvx + wy[k] * wvy);
+        n[GF_DRS] += gs * S * (wx[k] * wvx + wy[k] * wvy);
         if (IMP) {
           n[GF_WX] += w[k] * V * wvx;
           n[GF_WY] += w[k] * V * wvy;
@@ -117,7 +139,7 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
         }
       }
       if (IMP) { /* the grain's element of the response operator, into the rows of its four nodes */
-        const PetscReal fs = fl->f3d * S * rp;
+        const PetscReal fs = fl->f3d * S * rp * gs;
         PetscReal       M[4][4];
         PetscScalar    *na = a[j][i], *nb = a[j][i + 1], *nc = a[j + 1][i], *nd = a[j + 1][i + 1];
         for (PetscInt k = 0; k < 4; k++)
@@ -158,11 +180,23 @@ PetscErrorCode GritFluidDeposit(GritFluid fl, const GritDem *dem, PetscReal Delt
     PetscCall(VecCopy(fl->Gloc, last));
     PetscCall(DMDAGetGhostCorners(fl->daf, &held.gxs, &held.gys, NULL, &held.gxm, NULL, NULL));
     PetscCall(VecGetArrayRead(last, &held.a));
-    if (dem->pl.on && dem->mode == GRIT_DEM_RUN) PetscCall(DepositKernel(fl, dem, Delta, &held, tot, 1, 1));
-    else PetscCall(DepositKernel(fl, dem, Delta, &held, tot, 1, 0));
+    const PetscBool fr = (PetscBool)(dem->pl.on && dem->mode == GRIT_DEM_RUN), sg = (PetscBool)(GritFluidSubgridOn(fl) && dem->mode == GRIT_DEM_RUN && !fr);
+    held.sg = NULL;
+    if (sg) {
+      PetscCall(GritFluidSubgridMeansPressure(fl, &dem->gr));
+      PetscCall(VecGetArrayRead(fl->Lsg, &held.sg));
+    }
+    if (fr) PetscCall(DepositKernel(fl, dem, Delta, &held, tot, 1, 1, 0));
+    else if (sg) PetscCall(DepositKernel(fl, dem, Delta, &held, tot, 1, 0, 1));
+    else PetscCall(DepositKernel(fl, dem, Delta, &held, tot, 1, 0, 0));
+    if (sg) PetscCall(VecRestoreArrayRead(fl->Lsg, &held.sg));
+    fl->grain_flux = (PetscBool)!fr;
     PetscCall(VecRestoreArrayRead(last, &held.a));
     PetscCall(DMRestoreLocalVector(fl->daf, &last));
-  } else PetscCall(DepositKernel(fl, dem, Delta, NULL, tot, 0, 0));
+  } else {
+    PetscCall(DepositKernel(fl, dem, Delta, NULL, tot, 0, 0, 0));
+    fl->grain_flux = PETSC_FALSE;
+  }
   PetscCall(VecSet(fl->G, 0));
   PetscCall(DMLocalToGlobal(fl->daf, fl->Gloc, ADD_VALUES, fl->G));
   PetscCallMPI(MPIU_Allreduce(tot, fl->dep_grains, 3, MPIU_REAL, MPIU_SUM, dom->comm));
@@ -216,7 +250,7 @@ PetscErrorCode GritFluidCoefficient(GritFluid fl)
 {
   PetscFunctionBeginUser;
   PetscCall(VecStrideGather(fl->G, GF_KMU, fl->kmu, INSERT_VALUES));
-  if (fl->implicit) {
+  if (fl->implicit && !fl->grain_flux) {
     const PetscScalar *a;
     PetscScalar       *c;
     PetscInt           n;
@@ -244,6 +278,7 @@ PetscErrorCode GritFluidPoissonRHS(GritFluid fl)
   PetscScalar    ***a, **f;
   PetscInt          xs, ys, xm, ym;
   const PetscInt    Mx = dom->Mx, My = dom->My;
+  const PetscBool   imp = fl->grain_flux;
   PetscFunctionBeginUser;
   PetscCall(DMDAGetCorners(dom->da, &xs, &ys, NULL, &xm, &ym, NULL));
   PetscCall(DMDAVecGetArrayDOFRead(fl->daf, fl->Gloc, &a));
@@ -252,6 +287,10 @@ PetscErrorCode GritFluidPoissonRHS(GritFluid fl)
     for (PetscInt i = xs; i < xs + xm; i++) {
       const PetscReal ly = dom->hy * GritEdgeFactor(j, My), lx = dom->hx * GritEdgeFactor(i, Mx);
       PetscReal       out = 0;
+      if (imp) { /* the grains' own term carries the flux of phi u too (weights 1/rs) */
+        f[j][i] = fl->f3d * PetscRealPart(a[j][i][GF_DRS]);
+        continue;
+      }
 #define PHIU(jj, ii, c) ((1 - PetscRealPart(a[jj][ii][GF_RS])) * PetscRealPart(a[jj][ii][c]))
       if (i < Mx - 1) out += 0.5 * (PHIU(j, i, GF_WX) + PHIU(j, i + 1, GF_WX)) * ly;
       if (i > 0) out -= 0.5 * (PHIU(j, i, GF_WX) + PHIU(j, i - 1, GF_WX)) * ly;

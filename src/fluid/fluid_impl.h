@@ -28,6 +28,7 @@ struct _n_GritFluid {
   PetscInt  subgrid;        /* GritSubgrid: the drag of a grain's velocity relative to the grid's grain velocity */
   PetscBool hold;           /* the fluid force on each grain held between pressure solves and list rebuilds */
   PetscBool on, implicit;   /* implicit: the coupling of the current (last) solve */
+  PetscBool grain_flux;     /* the last deposition carries the flux of phi u in the grains' term (implicit without plate friction) */
   /* grid (borrowed from the engine) and fields */
   const GritDomain *dom;
   PetscReal         h, rho_m; /* plate gap, grain density: from the engine */
@@ -66,6 +67,21 @@ PetscErrorCode GritFluidRegisterEvents(void);
 enum { SG_V, SG_UX, SG_UY, SG_AX, SG_AY, SG_NF };
 enum { FP_RS, FP_P, FP_KMU, FP_AB, FP_WX, FP_WY, GF_FP = 8 };
 PetscErrorCode GritFluidFieldsToLocal(GritFluid);
+PetscBool      GritFluidSubgridOn(GritFluid); /* the sub-grid drag acts (for the coupling of the last solve) */
+PetscErrorCode GritFluidSubgridMeansPressure(GritFluid, const GritGrains *); /* the grains' mean velocity and acceleration of the non-fluid forces plus the held pressure force on the nodes, ghosted into Lsg */
+
+/* The pressure force per unit of vm = V/m_inertial of the held fields q (fpack, GF_FP per node) at a
+   grain in cell (i, j) at (tx, ty): -vm grad p / max(rs, rs_min), as the forces interpolate it */
+static inline void GritFluidHeldPressureAccel(const PetscReal *q, PetscInt gxs, PetscInt gys, PetscInt gxm, PetscInt i, PetscInt j, PetscReal tx, PetscReal ty, PetscReal ihx, PetscReal ihy, PetscReal rsmin, PetscReal vm, PetscReal *ax, PetscReal *ay)
+{
+  const PetscReal *n00 = q + GF_FP * ((j - gys) * gxm + (i - gxs)), *n10 = n00 + GF_FP, *n01 = n00 + GF_FP * gxm, *n11 = n01 + GF_FP;
+  const PetscReal  rs  = (1 - tx) * (1 - ty) * n00[FP_RS] + tx * (1 - ty) * n10[FP_RS] + (1 - tx) * ty * n01[FP_RS] + tx * ty * n11[FP_RS];
+  const PetscReal  gx  = ((n10[FP_P] - n00[FP_P]) * (1 - ty) + (n11[FP_P] - n01[FP_P]) * ty) * ihx;
+  const PetscReal  gy  = ((n01[FP_P] - n00[FP_P]) * (1 - tx) + (n11[FP_P] - n10[FP_P]) * tx) * ihy;
+  const PetscReal  c   = -vm / (rs > rsmin ? rs : rsmin);
+  *ax                  = c * gx;
+  *ay                  = c * gy;
+}
 
 typedef struct {
   PetscLogEvent deposit, pressure, force;

@@ -84,25 +84,19 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The sub-grid drag (docs/model.md, "Sub-grid drag"): the Darcy drag on a grain is (m/tau)(v_f - v)
- * at the grain; the pressure force carries its part (m/tau)(v_f - u) at the grid's grain velocity
- * u, and motions within a cell that leave the deposited fields unchanged feel nothing. This is
- * the rest, (m/tau)(u - v), on the grain's drag time tau = S rho_e kappa rho_s,c / mu as the
- * deposition computes it. Each step, once the forces are complete, the grains' volume-weighted
- * mean velocity u (of the half-step velocities the final kick starts from) and mean acceleration
- * ab are deposited on the nodes and interpolated back (the bilinear weights of every other
- * field); the engine integrates the relative velocity exactly over each half kick and kicks the
- * mean with ab, so a uniform motion is untouched and only the motion within a cell relaxes.
- * ushift: the mean is stored as u - ushift ab, for the engine's first half kick, which assumes a
- * final kick since the deposit (h) and at t0 has none (so there ushift = h). */
-static inline __attribute__((always_inline)) PetscErrorCode SubgridKernel(GritFluid fl, GritGrains *g, PetscReal hdt, PetscReal ushift, const int FR)
+/* The grains' volume-weighted mean velocity and acceleration on the nodes, ghosted into Lsg (the
+ * sub-grid drag's u and ab before their interpolation). PL: the acceleration plus the pressure
+ * force of the held fields (the implicit prediction, before the fluid forces of the step are
+ * added). FR: with plate friction, each grain's acceleration less the friction a plain kick over
+ * tf would apply (a half kick; with tf = dt, which keeps a grain the friction stops at rest over
+ * both half kicks, the friction-held packing of runs/glycerol-small.opts rose at 1.7e-9 m/s at
+ * 1000 Pa s against 6.7e-11 m/s with the half kick). */
+static inline __attribute__((always_inline)) PetscErrorCode SubgridMeansKernel(GritFluid fl, const GritGrains *g, PetscReal tf, const int FR, const int PL)
 {
   const GritDomain *dom = fl->dom;
-  const PetscReal  *a = fl->fpack;
   PetscScalar    ***q;
-  const PetscScalar *ql;
-  PetscInt          gxs, gys, gxm, xs, ys, xm, ym;
-  const PetscReal   ihx = 1 / dom->hx, ihy = 1 / dom->hy, h = fl->h, rf = fl->added_mass ? fl->rho_f : 0, rsmin = fl->rs_min, rsmax = fl->rs_max, ms = fl->mscale, rm = fl->rho_m;
+  PetscInt          xs, ys, xm, ym, gxs, gys, gxm;
+  const PetscReal   ihx = 1 / dom->hx, ihy = 1 / dom->hy, h = fl->h, rsmin = fl->rs_min;
   const PetscReal  *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R], *vx = g->re[GR_VX], *vy = g->re[GR_VY], *fx = g->fx, *fy = g->fy, *minv = g->minv;
   PetscFunctionBeginUser;
   PetscCall(DMDAGetGhostCorners(fl->daf, &gxs, &gys, NULL, &gxm, NULL, NULL));
@@ -113,13 +107,19 @@ static inline __attribute__((always_inline)) PetscErrorCode SubgridKernel(GritFl
     PetscReal       tx, ty;
     const PetscReal V = PETSC_PI * r[p] * r[p] * h;
     PetscReal       ax = fx[p] * minv[p], ay = fy[p] * minv[p];
-    if (FR) { /* the plate friction a plain half kick would apply: the mean is kicked by what is left */
-      const PetscReal zx = vx[p] + hdt * ax, zy = vy[p] + hdt * ay;
-      const PetscReal f = 1 - GritPlateKeep(PetscSqrtReal(zx * zx + zy * zy), hdt * g->fcap[p] * minv[p]);
-      ax -= f * zx / hdt;
-      ay -= f * zy / hdt;
-    }
     GritGridCell(x[p], y[p], ihx, ihy, dom->Mx, dom->My, &i, &j, &tx, &ty);
+    if (PL) { /* plus the pressure force of the held fields */
+      PetscReal fpx, fpy;
+      GritFluidHeldPressureAccel(fl->fpack, gxs, gys, gxm, i, j, tx, ty, ihx, ihy, rsmin, V * minv[p], &fpx, &fpy);
+      ax += fpx;
+      ay += fpy;
+    }
+    if (FR) { /* the plate friction a plain kick over tf would apply: the mean is kicked by what is left */
+      const PetscReal zx = vx[p] + tf * ax, zy = vy[p] + tf * ay;
+      const PetscReal f = 1 - GritPlateKeep(PetscSqrtReal(zx * zx + zy * zy), tf * g->fcap[p] * minv[p]);
+      ax -= f * zx / tf;
+      ay -= f * zy / tf;
+    }
     {
       const PetscReal w[4]  = {(1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty};
       const PetscInt  ii[4] = {i, i + 1, i, i + 1}, jj[4] = {j, j, j + 1, j + 1};
@@ -147,6 +147,38 @@ static inline __attribute__((always_inline)) PetscErrorCode SubgridKernel(GritFl
     }
   PetscCall(DMDAVecRestoreArrayDOF(fl->dasg, fl->Gsg, &q));
   PetscCall(DMGlobalToLocal(fl->dasg, fl->Gsg, INSERT_VALUES, fl->Lsg));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode GritFluidSubgridMeansPressure(GritFluid fl, const GritGrains *g)
+{
+  PetscFunctionBeginUser;
+  PetscCall(SubgridMeansKernel(fl, g, 0, 0, 1));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The sub-grid drag (docs/model.md, "Sub-grid drag"): the Darcy drag on a grain is (m/tau)(v_f - v)
+ * at the grain; the pressure force carries its part (m/tau)(v_f - u) at the grid's grain velocity
+ * u, and motions within a cell that leave the deposited fields unchanged feel nothing. This is
+ * the rest, (m/tau)(u - v), on the grain's drag time tau = S rho_e kappa rho_s,c / mu as the
+ * deposition computes it. Each step, once the forces are complete, the grains' volume-weighted
+ * mean velocity u (of the half-step velocities the final kick starts from) and mean acceleration
+ * ab are deposited on the nodes and interpolated back (the bilinear weights of every other
+ * field); the engine integrates the relative velocity exactly over each half kick and kicks the
+ * mean with ab, so a uniform motion is untouched and only the motion within a cell relaxes.
+ * ushift: the mean is stored as u - ushift ab, for the engine's first half kick, which assumes a
+ * final kick since the deposit (h) and at t0 has none (so there ushift = h). */
+static inline __attribute__((always_inline)) PetscErrorCode SubgridKernel(GritFluid fl, GritGrains *g, PetscReal hdt, PetscReal ushift, const int FR)
+{
+  const GritDomain  *dom = fl->dom;
+  const PetscReal   *a = fl->fpack;
+  const PetscScalar *ql;
+  PetscInt           gxs, gys, gxm;
+  const PetscReal    ihx = 1 / dom->hx, ihy = 1 / dom->hy, rf = fl->added_mass ? fl->rho_f : 0, rsmin = fl->rs_min, rsmax = fl->rs_max, ms = fl->mscale, rm = fl->rho_m;
+  const PetscReal   *x = g->re[GR_X], *y = g->re[GR_Y];
+  PetscFunctionBeginUser;
+  PetscCall(DMDAGetGhostCorners(fl->daf, &gxs, &gys, NULL, &gxm, NULL, NULL));
+  PetscCall(SubgridMeansKernel(fl, g, hdt, FR, 0));
   PetscCall(VecGetArrayRead(fl->Lsg, &ql));
   for (PetscInt p = 0; p < g->nown; p++) {
     PetscInt  i, j;
@@ -178,13 +210,13 @@ static inline __attribute__((always_inline)) PetscErrorCode SubgridKernel(GritFl
    off c F_cap/m, the friction over the relaxation (engine.c); without both the mean kick gave the
    grains of a friction-held packing their cell's unbalanced force, and it rose (10 Pa s, small
    glycerol scene: -7.3e-7 m/s against +2.2e-8 for the plug; docs/performance.md, stress test) */
-static PetscBool SubgridOn(GritFluid fl, const GritDem *dem) { return (PetscBool)(fl->on && (fl->subgrid == GRIT_SUBGRID_ON || (fl->subgrid == GRIT_SUBGRID_AUTO && fl->implicit))); }
+PetscBool GritFluidSubgridOn(GritFluid fl) { return (PetscBool)(fl->on && (fl->subgrid == GRIT_SUBGRID_ON || (fl->subgrid == GRIT_SUBGRID_AUTO && fl->implicit))); }
 
 /* the sub-grid drag of the grains for the next half kicks (each step; a restart reads them from the checkpoint) */
 static PetscErrorCode SubgridPrime(GritFluid fl, GritDem *dem)
 {
   PetscFunctionBeginUser;
-  dem->subgrid = (PetscBool)(SubgridOn(fl, dem) && dem->mode == GRIT_DEM_RUN);
+  dem->subgrid = (PetscBool)(GritFluidSubgridOn(fl) && dem->mode == GRIT_DEM_RUN);
   if (dem->subgrid) {
     const PetscReal hdt = 0.5 * dem->dt, ushift = dem->t_forces == dem->t ? hdt : 0;
     if (dem->pl.on) PetscCall(SubgridKernel(fl, &dem->gr, hdt, ushift, 1)); /* dem->subgrid implies the run mode */
