@@ -1134,12 +1134,18 @@ def case_viscous_friction(args):
     scene = os.path.join(TOP, "runs", "glycerol-small.opts")
     o = vs.opts_of(scene)
     T = 0.005
-    for mu, n in ((1000.0, 1), (100.0, 2)):
-        d = os.path.join(args.workdir, "viscous_friction", f"mu{mu:g}")
+
+    def fall(scene, tag, mu, n):
+        """the scene at viscosity mu on n ranks to T: the stress test's fall speed and first snapshot"""
+        d = os.path.join(args.workdir, "viscous_friction", f"{tag}mu{mu:g}")
         shutil.rmtree(d, ignore_errors=True)
         run(args, n, ["-options_file", scene, "-fluid_viscosity", repr(mu), "-dem_t_final", repr(T), "-out_interval", repr(T / 2),
                       "-out_dir", d, "-init_cache_dir", os.path.join(args.workdir, "viscous_friction", "cache")])
-        v, se, snap0 = vs.fall_speed(d)
+        v, _, snap0 = vs.fall_speed(d)
+        return v, snap0
+
+    for mu, n in ((1000.0, 1), (100.0, 2)):
+        v, snap0 = fall(scene, "", mu, n)
         lo, hi, _, _ = vs.bounds(snap0, o, mu, T)
         allow = min(vs.unloading(snap0) / T, hi)
         print(f"viscous_friction mu = {mu:g} Pa s, {n} rank(s): fall speed {v:.3e} m/s, Darcy plug [{lo:.3e}, {hi:.3e}], allowance {allow:.1e}")
@@ -1152,11 +1158,7 @@ def case_viscous_friction(args):
     scene = os.path.join(TOP, "runs", "small.opts")
     vmu = {}
     for mu, n in ((1000.0, 1), (100.0, 2)):
-        d = os.path.join(args.workdir, "viscous_friction", f"small-mu{mu:g}")
-        shutil.rmtree(d, ignore_errors=True)
-        run(args, n, ["-options_file", scene, "-fluid_viscosity", repr(mu), "-dem_t_final", repr(T), "-out_interval", repr(T / 2),
-                      "-out_dir", d, "-init_cache_dir", os.path.join(args.workdir, "viscous_friction", "cache")])
-        v, se, snap0 = vs.fall_speed(d)
+        v, _ = fall(scene, "small-", mu, n)
         vmu[mu] = v * mu
         print(f"viscous_friction small scene, mu = {mu:g} Pa s, {n} rank(s): fall speed {v:.3e} m/s, v mu = {v * mu:.3e} m Pa")
     a, b = vmu[1000.0], vmu[100.0]
