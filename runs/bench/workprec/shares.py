@@ -13,13 +13,13 @@ wall time per grain-step and steps per second of the timed part. Run it on an id
 shares are measured within each run, the rates are not comparable under load.
 """
 import argparse
-import collections
-import csv
 import os
 import re
 import shutil
 import subprocess
 import sys
+
+from logview import stage_times
 
 TOP = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_rmaps_base_oversubscribe="1")
@@ -52,10 +52,7 @@ def main():
         p = subprocess.run(cmd, env=ENV, cwd=TOP, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         if p.returncode:
             sys.exit(f"{label}: failed\n{p.stdout[-3000:]}")
-        tm = collections.defaultdict(float)
-        for r in csv.reader(open(os.path.join(d, "log.csv"))):
-            if len(r) > 4 and r[0] == "Run":
-                tm[r[1]] = max(tm[r[1]], float(r[4]))
+        tm = stage_times(os.path.join(d, "log.csv"))
         run = tm["summary"]
         sh = lambda *ev: 100 * sum(tm[e] for e in ev) / run  # noqa: E731
         pres = sh("GritPressure") if tm["GritPressure"] else sh("GritCStep")

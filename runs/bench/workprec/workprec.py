@@ -21,7 +21,6 @@ with the fluid share f measured within each run (-log_view), time = G / (1 - f):
 (1 - f) / (1 - f_reference); 1 / (1 - f_reference) is the largest any coupling can give.
 """
 import argparse
-import csv
 import glob
 import json
 import os
@@ -33,6 +32,8 @@ import time
 
 import h5py
 import numpy as np
+
+from logview import stage_times
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 TOP = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
@@ -65,10 +66,7 @@ def run(a, name, cfg):
     if p.returncode:
         raise SystemExit(f"{cfg}: failed\n{p.stdout[-3000:]}")
     m = re.findall(r"(\d+) solves, ([0-9.]+) its/solve", p.stdout)[-1]
-    tm = {}
-    for r in csv.reader(open(f"{d}/log.csv")):
-        if len(r) > 4 and r[0] == "Run":
-            tm[r[1]] = max(tm.get(r[1], 0.0), float(r[4]))
+    tm = stage_times(f"{d}/log.csv")
     return dict(cfg=cfg, dir=d, wall=wall, solves=int(m[0]), its=float(m[1]) * int(m[0]),
                 fluid=100 * (tm.get("GritPressure", 0) + tm.get("GritDeposit", 0) + tm.get("GritFluidForce", 0)) / tm["summary"])
 
