@@ -108,6 +108,22 @@ def fall_speed(run):
     return -v, vb.std() / math.sqrt(len(vb)), snaps[0]
 
 
+def bulk_speed(run):
+    """the fall speed over [T/2, T] of the grains between the 10 % and 90 % quantiles of the height at
+    T/2 (volume-weighted, down positive), and the largest deviation from the centre of mass's speed of
+    the mean over any tenth of the packing by height: a plug falls alike at every height, so these
+    show internal motion that the centre of mass averages out (shown, not part of the verdict)"""
+    snaps = sorted(glob.glob(os.path.join(run, "snap_*.h5")))
+    with h5py.File(snaps[1], "r") as a, h5py.File(snaps[-1], "r") as b:
+        ya, yb = a["grains/position"][()][:, 1], b["grains/position"][()][:, 1]
+        w = a["grains/radius"][()].ravel() ** 2
+        v = -(yb - ya) / (b.attrs["time"] - a.attrs["time"])
+    q = np.quantile(ya, np.linspace(0, 1, 11))
+    band = [np.sum(w[m] * v[m]) / np.sum(w[m]) for m in ((ya >= q[k]) & (ya <= q[k + 1]) for k in range(10))]
+    com, inner = np.sum(w * v) / np.sum(w), (ya >= q[1]) & (ya <= q[9])
+    return float(np.sum(w[inner] * v[inner]) / np.sum(w[inner])), float(max(abs(x - com) for x in band))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--grit", default=os.path.join(TOP, "build", "grit"))
@@ -139,6 +155,7 @@ def main():
             row = dict(scene=sc, mu=mu, stable=stable, wall=wall, dt=dt, settled_here=settled)
             if stable:
                 v, se, snap0 = fall_speed(run)
+                vbulk, vband = bulk_speed(run)
                 lo, hi, tau_lo, tau_hi = bounds(snap0, o, mu, a.T)
                 dv = min(unloading(snap0) / a.T, hi)
                 friction = float(o.get("-plate_friction", 0)) > 0
@@ -147,21 +164,21 @@ def main():
                 ok, ok_noise = within(dv), within(3 * se + dv)
                 imp = re.findall(r"(\d+) solves, [0-9.]+ its/solve, (\d+) implicit", p.stdout)
                 row["implicit"] = f"{imp[-1][1]}/{imp[-1][0]}" if imp else "?"
-                row.update(v=float(v), se=float(se), dv=float(dv), lo=float(lo), hi=float(hi), tau=float(math.sqrt(tau_lo * tau_hi)), friction=bool(friction), ok=bool(ok), ok_noise=bool(ok_noise))
+                row.update(v=float(v), vbulk=vbulk, vband=vband, se=float(se), dv=float(dv), lo=float(lo), hi=float(hi), tau=float(math.sqrt(tau_lo * tau_hi)), friction=bool(friction), ok=bool(ok), ok_noise=bool(ok_noise))
                 within_all &= ok
             else:
                 row["log"] = p.stdout[-2000:]
                 ok_all = False
             rows.append(row)
             print(json.dumps({k: v for k, v in row.items() if k != "log"}), flush=True)
-    print("\n| scene | mu (Pa s) | tau / dt | implicit solves | stable | fall speed (m/s) | Darcy bounds [lo, hi] (m/s) | allowance: unloading; noise (m/s) | within (unloading) | within (with noise) | wall (s) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("\n| scene | mu (Pa s) | tau / dt | implicit solves | stable | fall speed (m/s) | Darcy bounds [lo, hi] (m/s) | allowance: unloading; noise (m/s) | within (unloading) | within (with noise) | bulk (10-90 %); largest band deviation (m/s) | wall (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         if r["stable"]:
             print(f"| {os.path.basename(r['scene'])} | {r['mu']:g} | {r['tau'] / r['dt']:.3g} | {r['implicit']} | yes | {r['v']:.3e} | "
-                  f"[{r['lo']:.3e}, {r['hi']:.3e}]{' (friction: from 0)' if r['friction'] else ''} | {r['dv']:.1e}; {3 * r['se']:.1e} | {'yes' if r['ok'] else 'NO'} | {'yes' if r['ok_noise'] else 'NO'} | {r['wall']:.1f} |")
+                  f"[{r['lo']:.3e}, {r['hi']:.3e}]{' (friction: from 0)' if r['friction'] else ''} | {r['dv']:.1e}; {3 * r['se']:.1e} | {'yes' if r['ok'] else 'NO'} | {'yes' if r['ok_noise'] else 'NO'} | {r['vbulk']:.2e}; {r['vband']:.1e} | {r['wall']:.1f} |")
         else:
-            print(f"| {os.path.basename(r['scene'])} | {r['mu']:g} | - | - | NO | - | - | - | - | - | {r['wall']:.1f} |")
+            print(f"| {os.path.basename(r['scene'])} | {r['mu']:g} | - | - | NO | - | - | - | - | - | - | {r['wall']:.1f} |")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(rows, f, indent=1)
