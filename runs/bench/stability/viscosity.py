@@ -22,7 +22,11 @@ smaller of the two. A second verdict also allows three standard errors of the me
 displacements over T/2, which average the contact vibrations out), so it is shown, not relied on.
 The exit status is that of stability: 0 when every run reached T. With plate friction (glycerol-small) the plates may hold the packing back:
 there v must lie in [-allowance, hi + allowance]. The table gives the speeds, the bounds, the drag
-time against the time step, the solves done implicitly and the wall time of each run.
+time against the time step, the solves done implicitly and the wall time of each run, and, shown
+but not in the verdict, the bulk's fall speed (the grains between the 10 % and 90 % height
+quantiles) and the largest deviation of a tenth of the packing by height from the centre of mass:
+a plug falls alike at every height, and internal motion (Darcy-limited too) that the centre of
+mass averages out shows there.
 """
 import argparse
 import glob
