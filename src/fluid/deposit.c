@@ -79,16 +79,16 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
       const PetscReal    itau = 1 / (rhoe * kmu * rsf), ipd = cpd / (rsf * rhoe);
       const PetscReal    th = FittedTheta(Delta * (itau + ipd)), ad = th * Delta;
       if (!FR) gs = 1 / PetscMax(rs, 1e-2);
+      PetscReal gx = 0, gy = 0; /* the last pressure gradient at the grain */
+      if (FR || SG) {
+        gx = ((n10[GF_P] - n00[GF_P]) * (1 - ty) + (n11[GF_P] - n01[GF_P]) * ty) * ihx;
+        gy = ((n01[GF_P] - n00[GF_P]) * (1 - tx) + (n11[GF_P] - n10[GF_P]) * tx) * ihy;
+      }
       if (SG) { /* the sub-grid drag relaxes the velocity relative to the grains' mean (ab with the pressure force of the last solve) over the interval */
-        const PetscScalar *m00 = held->sg + SG_NF * ((j - held->gys) * held->gxm + (i - held->gxs)), *m10 = m00 + SG_NF, *m01 = m00 + SG_NF * held->gxm, *m11 = m01 + SG_NF;
-        const PetscReal    ux = PetscRealPart(w00 * m00[SG_UX] + w10 * m10[SG_UX] + w01 * m01[SG_UX] + w11 * m11[SG_UX]);
-        const PetscReal    uy = PetscRealPart(w00 * m00[SG_UY] + w10 * m10[SG_UY] + w01 * m01[SG_UY] + w11 * m11[SG_UY]);
-        const PetscReal    abx = PetscRealPart(w00 * m00[SG_AX] + w10 * m10[SG_AX] + w01 * m01[SG_AX] + w11 * m11[SG_AX]);
-        const PetscReal    aby = PetscRealPart(w00 * m00[SG_AY] + w10 * m10[SG_AY] + w01 * m01[SG_AY] + w11 * m11[SG_AY]);
-        const PetscReal    E = PetscExpReal(-Delta * itau);
-        PetscReal          alx, aly;
-        GritFluidHeldPressureAccel(fl->fpack, held->gxs, held->gys, held->gxm, i, j, tx, ty, ihx, ihy, rsmin, V * minv[p], &alx, &aly);
-        const PetscReal    cr = -th * expm1(-Delta * itau) / itau; /* the factor of the grain's own force relative to the mean */
+        PetscReal       ux, uy, abx, aby;
+        const PetscReal E = PetscExpReal(-Delta * itau), cl = -(V * minv[p]) / rsf, alx = cl * gx, aly = cl * gy; /* (alx, aly): the last pressure force's acceleration */
+        const PetscReal cr = -th * expm1(-Delta * itau) / itau; /* the factor of the grain's own force relative to the mean */
+        GritFluidSubgridMeanAt(held->sg, (j - held->gys) * held->gxm + (i - held->gxs), held->gxm, w00, w10, w01, w11, &ux, &uy, &abx, &aby);
         wvx = ux + ad * abx + E * (vx[p] - ux) + cr * (fx[p] * minv[p] + alx - abx) - ad * alx;
         wvy = uy + ad * aby + E * (vy[p] - uy) + cr * (fy[p] * minv[p] + aly - aby) - ad * aly;
       } else {
@@ -96,10 +96,7 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
         wvy = vy[p] + ad * fy[p] * minv[p];
       }
       PetscBool stuck = PETSC_FALSE;
-      PetscReal gx = 0, gy = 0;
       if (FR) {
-        gx = ((n10[GF_P] - n00[GF_P]) * (1 - ty) + (n11[GF_P] - n01[GF_P]) * ty) * ihx;
-        gy = ((n01[GF_P] - n00[GF_P]) * (1 - tx) + (n11[GF_P] - n10[GF_P]) * tx) * ihy;
         const PetscReal c  = ad / (rhoe * rsf); /* the last pressure force over the interval, per unit gradient */
         const PetscReal ex = wvx - c * gx, ey = wvy - c * gy, e = PetscSqrtReal(ex * ex + ey * ey), dv = ad * fcap[p] * minv[p];
         if (e <= dv) stuck = PETSC_TRUE;

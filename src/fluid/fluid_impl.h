@@ -70,17 +70,26 @@ PetscErrorCode GritFluidFieldsToLocal(GritFluid);
 PetscBool      GritFluidSubgridOn(GritFluid); /* the sub-grid drag acts (for the coupling of the last solve) */
 PetscErrorCode GritFluidSubgridMeansPressure(GritFluid, const GritGrains *); /* the grains' mean velocity and acceleration of the non-fluid forces plus the held pressure force on the nodes, ghosted into Lsg */
 
-/* The pressure force per unit of vm = V/m_inertial of the held fields q (fpack, GF_FP per node) at a
-   grain in cell (i, j) at (tx, ty): -vm grad p / max(rs, rs_min), as the forces interpolate it */
-static inline void GritFluidHeldPressureAccel(const PetscReal *q, PetscInt gxs, PetscInt gys, PetscInt gxm, PetscInt i, PetscInt j, PetscReal tx, PetscReal ty, PetscReal ihx, PetscReal ihy, PetscReal rsmin, PetscReal vm, PetscReal *ax, PetscReal *ay)
+/* The held fields q (fpack, GF_FP per node, ghost corners gxs, gys, width gxm) at a grain in cell
+   (i, j) at (tx, ty), bilinearly as the forces read them: the 3-D solid fraction rs and the pressure
+   gradient (gx, gy) */
+static inline void GritFluidHeldAt(const PetscReal *q, PetscInt gxs, PetscInt gys, PetscInt gxm, PetscInt i, PetscInt j, PetscReal tx, PetscReal ty, PetscReal ihx, PetscReal ihy, PetscReal *rs, PetscReal *gx, PetscReal *gy)
 {
   const PetscReal *n00 = q + GF_FP * ((j - gys) * gxm + (i - gxs)), *n10 = n00 + GF_FP, *n01 = n00 + GF_FP * gxm, *n11 = n01 + GF_FP;
-  const PetscReal  rs  = (1 - tx) * (1 - ty) * n00[FP_RS] + tx * (1 - ty) * n10[FP_RS] + (1 - tx) * ty * n01[FP_RS] + tx * ty * n11[FP_RS];
-  const PetscReal  gx  = ((n10[FP_P] - n00[FP_P]) * (1 - ty) + (n11[FP_P] - n01[FP_P]) * ty) * ihx;
-  const PetscReal  gy  = ((n01[FP_P] - n00[FP_P]) * (1 - tx) + (n11[FP_P] - n10[FP_P]) * tx) * ihy;
-  const PetscReal  c   = -vm / (rs > rsmin ? rs : rsmin);
-  *ax                  = c * gx;
-  *ay                  = c * gy;
+  *rs = (1 - tx) * (1 - ty) * n00[FP_RS] + tx * (1 - ty) * n10[FP_RS] + (1 - tx) * ty * n01[FP_RS] + tx * ty * n11[FP_RS];
+  *gx = ((n10[FP_P] - n00[FP_P]) * (1 - ty) + (n11[FP_P] - n01[FP_P]) * ty) * ihx;
+  *gy = ((n01[FP_P] - n00[FP_P]) * (1 - tx) + (n11[FP_P] - n10[FP_P]) * tx) * ihy;
+}
+
+/* The sub-grid drag's node means (Lsg, SG_NF per node, node (i, j) at offset o = (j - gys) gxm + (i - gxs))
+   at a grain with the bilinear weights w: u = (ux, uy) and ab = (ax, ay) */
+static inline void GritFluidSubgridMeanAt(const PetscScalar *sg, PetscInt o, PetscInt gxm, PetscReal w00, PetscReal w10, PetscReal w01, PetscReal w11, PetscReal *ux, PetscReal *uy, PetscReal *ax, PetscReal *ay)
+{
+  const PetscScalar *m00 = sg + SG_NF * o, *m10 = m00 + SG_NF, *m01 = m00 + SG_NF * gxm, *m11 = m01 + SG_NF;
+  *ux = PetscRealPart(w00 * m00[SG_UX] + w10 * m10[SG_UX] + w01 * m01[SG_UX] + w11 * m11[SG_UX]);
+  *uy = PetscRealPart(w00 * m00[SG_UY] + w10 * m10[SG_UY] + w01 * m01[SG_UY] + w11 * m11[SG_UY]);
+  *ax = PetscRealPart(w00 * m00[SG_AX] + w10 * m10[SG_AX] + w01 * m01[SG_AX] + w11 * m11[SG_AX]);
+  *ay = PetscRealPart(w00 * m00[SG_AY] + w10 * m10[SG_AY] + w01 * m01[SG_AY] + w11 * m11[SG_AY]);
 }
 
 typedef struct {

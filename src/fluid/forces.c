@@ -51,10 +51,9 @@ static inline __attribute__((always_inline)) PetscErrorCode ForcesKernel(GritFlu
       /* flat index of node (i, j) in the ghosted local array, GF_FP values per node */
       const PetscReal   *n00 = a + GF_FP * ((j - gys) * gxm + (i - gxs)), *n10 = n00 + GF_FP, *n01 = n00 + GF_FP * gxm, *n11 = n01 + GF_FP;
       const PetscReal    w00 = (1 - tx) * (1 - ty), w10 = tx * (1 - ty), w01 = (1 - tx) * ty, w11 = tx * ty;
-      const PetscReal    rs  = w00 * n00[FP_RS] + w10 * n10[FP_RS] + w01 * n01[FP_RS] + w11 * n11[FP_RS];
+      PetscReal          rs, gx, gy;
+      GritFluidHeldAt(a, gxs, gys, gxm, i, j, tx, ty, ihx, ihy, &rs, &gx, &gy);
       const PetscReal    irsc = 1 / PetscMax(rs, rsmin), phi = 1 - PetscMin(rs, rsmax);
-      const PetscReal    gx  = ((n10[FP_P] - n00[FP_P]) * (1 - ty) + (n11[FP_P] - n01[FP_P]) * ty) * ihx;
-      const PetscReal    gy  = ((n01[FP_P] - n00[FP_P]) * (1 - tx) + (n11[FP_P] - n10[FP_P]) * tx) * ihy;
       const PetscReal    S = PETSC_PI * r[p] * r[p], V = S * h;
       PetscReal          fpx = 0, fpy = 0;                              /* ST: the fluid force alone, stored, then added */
       PetscReal         *ox = ST ? &fpx : &g->fx[p], *oy = ST ? &fpy : &g->fy[p]; /* else straight into the force */
@@ -108,11 +107,12 @@ static inline __attribute__((always_inline)) PetscErrorCode SubgridMeansKernel(G
     const PetscReal V = PETSC_PI * r[p] * r[p] * h;
     PetscReal       ax = fx[p] * minv[p], ay = fy[p] * minv[p];
     GritGridCell(x[p], y[p], ihx, ihy, dom->Mx, dom->My, &i, &j, &tx, &ty);
-    if (PL) { /* plus the pressure force of the held fields */
-      PetscReal fpx, fpy;
-      GritFluidHeldPressureAccel(fl->fpack, gxs, gys, gxm, i, j, tx, ty, ihx, ihy, rsmin, V * minv[p], &fpx, &fpy);
-      ax += fpx;
-      ay += fpy;
+    if (PL) { /* plus the pressure force of the held fields, -V grad p / max(rs, rs_min) per inertial mass */
+      PetscReal rs, gx, gy;
+      GritFluidHeldAt(fl->fpack, gxs, gys, gxm, i, j, tx, ty, ihx, ihy, &rs, &gx, &gy);
+      const PetscReal c = -(V * minv[p]) / (rs > rsmin ? rs : rsmin);
+      ax += c * gx;
+      ay += c * gy;
     }
     if (FR) { /* the plate friction a plain kick over tf would apply: the mean is kicked by what is left */
       const PetscReal zx = vx[p] + tf * ax, zy = vy[p] + tf * ay;
@@ -187,7 +187,6 @@ static inline __attribute__((always_inline)) PetscErrorCode SubgridKernel(GritFl
     {
       const PetscInt     o   = (j - gys) * gxm + (i - gxs);
       const PetscReal   *n00 = a + GF_FP * o, *n10 = n00 + GF_FP, *n01 = n00 + GF_FP * gxm, *n11 = n01 + GF_FP;
-      const PetscScalar *m00 = ql + SG_NF * o, *m10 = m00 + SG_NF, *m01 = m00 + SG_NF * gxm, *m11 = m01 + SG_NF;
       const PetscReal    w00 = (1 - tx) * (1 - ty), w10 = tx * (1 - ty), w01 = (1 - tx) * ty, w11 = tx * ty;
       const PetscReal    rs  = w00 * n00[FP_RS] + w10 * n10[FP_RS] + w01 * n01[FP_RS] + w11 * n11[FP_RS];
       const PetscReal    kmu = w00 * n00[FP_KMU] + w10 * n10[FP_KMU] + w01 * n01[FP_KMU] + w11 * n11[FP_KMU];
@@ -195,10 +194,10 @@ static inline __attribute__((always_inline)) PetscErrorCode SubgridKernel(GritFl
       const PetscReal    tau = ms * (rm + rf * phi / rsf) * kmu * rsf, xi = hdt / tau;
       g->sge[p]  = PetscExpReal(-xi);
       g->sgc[p]  = xi > 1e-12 ? -expm1(-xi) * tau : hdt;
-      g->sgax[p] = PetscRealPart(w00 * m00[SG_AX] + w10 * m10[SG_AX] + w01 * m01[SG_AX] + w11 * m11[SG_AX]);
-      g->sgay[p] = PetscRealPart(w00 * m00[SG_AY] + w10 * m10[SG_AY] + w01 * m01[SG_AY] + w11 * m11[SG_AY]);
-      g->sgux[p] = PetscRealPart(w00 * m00[SG_UX] + w10 * m10[SG_UX] + w01 * m01[SG_UX] + w11 * m11[SG_UX]) - ushift * g->sgax[p];
-      g->sguy[p] = PetscRealPart(w00 * m00[SG_UY] + w10 * m10[SG_UY] + w01 * m01[SG_UY] + w11 * m11[SG_UY]) - ushift * g->sgay[p];
+      PetscReal          ux, uy;
+      GritFluidSubgridMeanAt(ql, o, gxm, w00, w10, w01, w11, &ux, &uy, &g->sgax[p], &g->sgay[p]);
+      g->sgux[p] = ux - ushift * g->sgax[p];
+      g->sguy[p] = uy - ushift * g->sgay[p];
     }
   }
   PetscCall(VecRestoreArrayRead(fl->Lsg, &ql));
