@@ -30,6 +30,7 @@ subcommands:
   settled    thesis fig 5.2: settled pattern with mixing index, sorting index, boundary roughness
   autocorr   thesis fig 6.1: C_x, C_y maps (eq 6.1) at equal steps, wave number of the C_y lines
   spectra    thesis ch. 6: velocity histograms, wave numbers of density and velocity fields in time
+  compaction thesis fig 6.2: the packing's drop and the dilation of its upper zone (bulk modulus)
   excess     thesis fig 6.4: excess path length vs centre-of-mass drop, frame-interval dependence
   pairs      thesis fig 6.5: pair separation in three readings, power-law fits, local slopes
   exponent   pair-separation exponent of several runs (seeds), mean and spread per viscosity
@@ -371,6 +372,21 @@ def _add_thesis_parsers(sub):
     p.add_argument("--bin-diameters", type=float, default=2.5, help="field bin size (default 2.5 d)")
     p.add_argument("--ymin", type=float, help="only rows above this height [m] for the spectra")
     p.add_argument("--ymax", type=float, help="only rows below this height [m] for the spectra")
+    p.add_argument("--json", help="write the numbers to this file")
+
+    p = sub.add_parser("compaction", help="thesis fig 6.2: the packing's drop and the dilation of its upper zone",
+                       description="Per run against time: the fall of the packing's bottom and top surfaces (the "
+                                   "gap's fluid compressed), the area fraction of its upper zone over its value at release, and "
+                                   "the fraction of that zone below --low times the packing's density; the thesis' "
+                                   "bubbles in the packing's top at 1 kPa for t <= 0.126 s.")
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
+    p.add_argument("--labels", nargs="+")
+    p.add_argument("--t-end", type=float, help="last time [s] (default the last snapshot)")
+    p.add_argument("--zone", type=float, default=0.25, help="depth of the upper zone, fraction of the initial packing height (default 0.25)")
+    p.add_argument("--bin-diameters", type=float, default=2.5, help="bin size (default 2.5 d)")
+    p.add_argument("--low", type=float, default=0.8, help="low-density threshold, fraction of the packing's density (default 0.8)")
+    p.add_argument("--bubble-time", type=float, default=0.126, help="end of the window of the summary [s] (default 0.126, the thesis')")
     p.add_argument("--json", help="write the numbers to this file")
 
     p = sub.add_parser("excess", help="thesis fig 6.4: excess path length vs centre-of-mass drop",
@@ -766,6 +782,24 @@ def _cmd_spectra(a):
     return 0
 
 
+def _cmd_compaction(a):
+    from .figures import _dump, fig_compaction
+
+    r = fig_compaction(a.runs, a.output, labels=a.labels, t_end=a.t_end, zone=a.zone, bin_diameters=a.bin_diameters,
+                       low=a.low, bubble_time=a.bubble_time)
+    for run in r["runs"]:
+        s = run["summary"]
+        print(f"{run['label']}: bottom drop up to {s['max_bottom_drop'] * 1e3:.3g} mm (t = {s['t_max_bottom_drop']:.4g} s; "
+              f"the top {s['top_drop'] * 1e3:.3g} mm then); upper "
+              f"zone ({run['zone_depth'] * 100:.3g} cm) at {s['min_dilation']:.3f} of its release density "
+              f"(t = {s['t_min_dilation']:.4g} s), below {a.low:g} x the packing's: {s['max_low_area']:.3f} "
+              f"(t = {s['t_max_low_area']:.4g} s), up to t = {a.bubble_time:g} s")
+    if a.json:
+        _dump(r, a.json)
+    print(a.output)
+    return 0
+
+
 def _cmd_excess(a):
     from .figures import _dump, fig_excess_path
 
@@ -910,7 +944,7 @@ COMMANDS = {
     "civ": _cmd_civ, "civ-check": _cmd_civ_check, "stats": _cmd_stats, "mixing": _cmd_mixing,
     "figures": _cmd_figures, "synth": _cmd_synth,
     "sequence": _cmd_sequence, "settled": _cmd_settled, "autocorr": _cmd_autocorr, "spectra": _cmd_spectra,
-    "excess": _cmd_excess, "pairs": _cmd_pairs, "exponent": _cmd_exponent,
+    "compaction": _cmd_compaction, "excess": _cmd_excess, "pairs": _cmd_pairs, "exponent": _cmd_exponent,
 }
 
 

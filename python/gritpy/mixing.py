@@ -861,3 +861,81 @@ def interface_roughness(position, layer, cell_width: float, column_width: float,
     return dict(roughness=float(std.mean()), peak_to_peak=float(ptp.mean()), per_boundary=std.tolist(),
                 sorting_index=ih["sorting_index"], n_boundaries=int(ok.sum()), column_width=float(cell_width / h.shape[1]),
                 x=ih["x"], h=h)
+
+
+# --------------------------------------------------------------------------
+# the packing's compaction and dilation (thesis fig. 6.2, the bulk-modulus sweep)
+# --------------------------------------------------------------------------
+def packing_surfaces(position, cell_width: float, column_width: float, q: float = 0.02):
+    """The packing's top and bottom surfaces: per column of ``column_width``, the heights below
+    which a fraction 1 - q and q of the column's grains lie; the medians over the columns that
+    hold at least 1/q grains. (q of the grains of a column may rattle above its top or fall out
+    below its bottom without moving the surface.)"""
+    pos = np.asarray(position, dtype=np.float64)
+    nx = max(1, int(round(cell_width / column_width)))
+    ix = np.clip((pos[:, 0] / cell_width * nx).astype(np.int64), 0, nx - 1)
+    tops, bots = [], []
+    for c in range(nx):
+        y = pos[ix == c, 1]
+        if y.size >= 1 / q:
+            tops.append(np.quantile(y, 1 - q))
+            bots.append(np.quantile(y, q))
+    if not tops:
+        raise ValueError("no packing: no column holds enough grains")
+    return float(np.median(tops)), float(np.median(bots))
+
+
+def packing_compaction(series, zone: float = 0.25, bin_diameters: float = 2.5, low: float = 0.8) -> dict:
+    """How the packing is squeezed down and opened up (thesis fig. 6.2: at 1 kPa "bubbles of
+    low particle density occur in the packing of grains in the top of the cell", and "the
+    fluid in the empty bottom part of the cell is compacted noticeably until the fluid
+    supports the weight of the particle layer").
+
+    ``series``: Snapshot objects in time order (the first at release). Per snapshot, since t0:
+    ``bottom_drop`` and ``top_drop``, the fall of the packing's bottom and top surfaces
+    (:func:`packing_surfaces`, columns of ``bin_diameters`` mean diameters; the bottom moves
+    down while the gap's fluid is compressed, until grains rain out of it), ``com_drop`` that of
+    the centre of mass (area-weighted); ``dilation``, the mean area fraction of the packing's
+    upper zone (from the top surface down by ``zone`` of the initial packing height; square bins
+    of ``bin_diameters`` d, :func:`gritpy.stats.area_fraction`) over its value at t0; and
+    ``low_area``, the fraction of that zone's bins below ``low`` times the packing's density
+    (the median area fraction of the bins above 0.3 at t0): the low-density patches."""
+    from .stats import area_fraction
+
+    series = list(series)
+    if not series:
+        raise ValueError("no snapshots")
+    s0 = series[0]
+    d = 2 * float(np.mean(s0.radius))
+    b = bin_diameters * d
+    nx, ny = max(1, int(round(s0.cell_width / b))), max(1, int(round(s0.cell_height / b)))
+    hy = s0.cell_height / ny
+    yc = (np.arange(ny) + 0.5) * hy
+    phi0 = area_fraction(s0.position, s0.radius, s0.cell_width, s0.cell_height, nx, ny)
+    full = phi0[phi0 > 0.3]
+    if not full.size:
+        raise ValueError("no packing: no bin has an area fraction above 0.3 at release")
+    ref = float(np.median(full))
+    top0, bot0 = packing_surfaces(s0.position, s0.cell_width, b)
+    depth = zone * (top0 - bot0)
+
+    def com(s):
+        w = np.asarray(s.radius) ** 2
+        return float(np.sum(w * np.asarray(s.position)[:, 1]) / np.sum(w))
+    c0 = com(s0)
+    out = dict(times=[], top_drop=[], bottom_drop=[], com_drop=[], dilation=[], low_area=[], zone_depth=depth,
+               ref_density=ref, bin_size=b, low=low)
+    z0 = None
+    for s in series:
+        top, bot = packing_surfaces(s.position, s.cell_width, b)
+        phi = area_fraction(s.position, s.radius, s.cell_width, s.cell_height, nx, ny)
+        zphi = phi[(yc <= top) & (yc > top - depth)]
+        m = float(np.mean(zphi)) if zphi.size else float("nan")
+        z0 = m if z0 is None else z0
+        out["times"].append(float(s.time))
+        out["top_drop"].append(top0 - top)
+        out["bottom_drop"].append(bot0 - bot)
+        out["com_drop"].append(c0 - com(s))
+        out["dilation"].append(m / z0 if z0 else float("nan"))
+        out["low_area"].append(float(np.mean(zphi < low * ref)) if zphi.size else float("nan"))
+    return out

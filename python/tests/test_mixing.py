@@ -523,3 +523,41 @@ def test_intermediate_exponent_finds_the_regime_between_release_and_growth():
     assert r["slope_max"] > 3 and r["t_slope_max"] > r["tmax"]
     with pytest.raises(ValueError):
         intermediate_exponent(t, 1e-4 * t ** 1.5 * (1 + 0.1 * t))
+
+
+def _block_snapshot(pos, r, t, W, H):
+    from gritpy.io import Snapshot
+    n = pos.shape[0]
+    return Snapshot(path="", time=t, step=0, n_grains=n, cell_width=W, cell_height=H, grain_diameter=2 * r,
+                    position=pos, velocity=np.zeros_like(pos), radius=np.full(n, r), id=np.arange(n),
+                    layer=np.zeros(n, dtype=np.int64), tracer=np.zeros(n, dtype=np.int64))
+
+
+def test_packing_compaction_translation_and_stretched_top():
+    """fig. 6.2's measures on a lattice block: a translation moves the surfaces and the
+    centre of mass by its length and leaves the upper zone's density; stretching the upper
+    part by 1.25 leaves 1/1.25 = 0.8 of the density in the zone"""
+    from gritpy.mixing import packing_compaction
+
+    r, W, H = 7e-5, 0.0098, 0.028  # bins of 5 d (14 x 40): 5 lattice rows and columns each, 4 rows once stretched
+    xs = r + 2 * r * np.arange(70)
+    ys = 0.0077 + r + 2 * r * np.arange(70)  # the block fills bin rows 11 ... 24
+    X, Y = np.meshgrid(xs, ys)
+    p0 = np.column_stack([X.ravel(), Y.ravel()])
+    H0 = ys[-1] - ys[0]
+    b = 5 * 2 * r  # bin_diameters 5
+    p1 = p0 - np.array([0, 2 * b])  # down by two bins: the binned densities stay exact
+    yc = ys[-1] - 0.3 * H0  # the stretch starts below the zone (0.25 H0 from the top)
+    p2 = p0.copy()
+    up = p2[:, 1] > yc
+    p2[up, 1] = yc + (p2[up, 1] - yc) * 1.25
+    c = packing_compaction([_block_snapshot(p, r, t, W, H) for p, t in ((p0, 0), (p1, 1), (p2, 2))],
+                           zone=0.25, bin_diameters=5, low=0.9)
+    assert c["zone_depth"] == pytest.approx(0.25 * H0 * (1 - 0.04), rel=0.05)  # surfaces at the 2 % quantiles
+    np.testing.assert_allclose([c["bottom_drop"][1], c["top_drop"][1], c["com_drop"][1]], 2 * b, rtol=1e-9)
+    assert c["dilation"][1] == pytest.approx(1.0, abs=1e-9)
+    assert c["low_area"][0] == 0 and c["low_area"][1] == 0
+    assert c["bottom_drop"][2] == pytest.approx(0, abs=1e-12)
+    assert c["top_drop"][2] == pytest.approx(-0.25 * (ys[-1] - yc), rel=0.1)  # the top rose
+    assert c["dilation"][2] == pytest.approx(0.8, abs=0.03)
+    assert c["low_area"][2] > 0.7

@@ -168,6 +168,15 @@ figures() {
       PYTHONPATH=python $PY -m gritpy exponent "${sweep[@]}" --kind "$k" -o "$OUT/figures/exponent_$k.png" --json "$OUT/figures/exponent_$k.json"
     done
   fi
+  # fig. 6.2 and 6.4(a): the bulk-modulus sweep side by side (the default seed of each), to the
+  # thesis' 0.126 s and beyond: the packing's drop and the dilation of its top by number
+  local bulk=()
+  for d in "${runs[@]}"; do case "$(basename "$d")" in bulk-*+s*) ;; bulk-*) bulk+=("$d") ;; esac; done
+  if [ ${#bulk[@]} -gt 0 ]; then
+    PYTHONPATH=python $PY -m gritpy sequence "${bulk[@]}" --t-end 0.14 --times 6 -o "$OUT/figures/sequence_bulk.png"
+    PYTHONPATH=python $PY -m gritpy compaction "${bulk[@]}" -o "$OUT/figures/compaction_bulk.png" --json "$OUT/figures/compaction_bulk.json"
+    PYTHONPATH=python $PY -m gritpy excess "${bulk[@]}" -o "$OUT/figures/excess_bulk.png" --json "$OUT/figures/excess_bulk.json"
+  fi
 }
 
 case "${1:-list}" in
