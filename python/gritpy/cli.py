@@ -386,7 +386,9 @@ def _add_thesis_parsers(sub):
     p.add_argument("--zone", type=float, default=0.25, help="depth of the upper zone, fraction of the initial packing height (default 0.25)")
     p.add_argument("--bin-diameters", type=float, default=2.5, help="bin size (default 2.5 d)")
     p.add_argument("--low", type=float, default=0.8, help="low-density threshold, fraction of the packing's density (default 0.8)")
-    p.add_argument("--bubble-time", type=float, default=0.126, help="end of the window of the summary [s] (default 0.126, the thesis')")
+    p.add_argument("--bubble-time", type=float, default=0.126, help="time marked in the plots [s] (default 0.126, the thesis' end of the bubbles at 1 kPa)")
+    p.add_argument("--at", type=float, nargs="+", default=[0.02, 0.04, 0.06, 0.08, 0.1, 0.126],
+                   help="times of the printed table [s] (the nearest snapshots)")
     p.add_argument("--json", help="write the numbers to this file")
 
     p = sub.add_parser("excess", help="thesis fig 6.4: excess path length vs centre-of-mass drop",
@@ -786,14 +788,13 @@ def _cmd_compaction(a):
     from .figures import _dump, fig_compaction
 
     r = fig_compaction(a.runs, a.output, labels=a.labels, t_end=a.t_end, zone=a.zone, bin_diameters=a.bin_diameters,
-                       low=a.low, bubble_time=a.bubble_time)
+                       low=a.low, bubble_time=a.bubble_time, at=a.at)
+    print(f"upper zone: {r['zone']:g} of the packing's height at release; low density: below {a.low:g} x the packing's")
+    print("run | t [s] | bottom drop [mm] | top drop [mm] | centre-of-mass drop [mm] | upper zone / at release | low-density area")
     for run in r["runs"]:
-        s = run["summary"]
-        print(f"{run['label']}: bottom drop up to {s['max_bottom_drop'] * 1e3:.3g} mm (t = {s['t_max_bottom_drop']:.4g} s; "
-              f"the top {s['top_drop'] * 1e3:.3g} mm then); upper "
-              f"zone ({run['zone_depth'] * 100:.3g} cm) at {s['min_dilation']:.3f} of its release density "
-              f"(t = {s['t_min_dilation']:.4g} s), below {a.low:g} x the packing's: {s['max_low_area']:.3f} "
-              f"(t = {s['t_max_low_area']:.4g} s), up to t = {a.bubble_time:g} s")
+        for w in run["rows"]:
+            print(f"{run['label']} | {w['times']:.4g} | {w['bottom_drop'] * 1e3:.3g} | {w['top_drop'] * 1e3:.3g} | "
+                  f"{w['com_drop'] * 1e3:.3g} | {w['dilation']:.3f} | {w['low_area']:.3f}")
     if a.json:
         _dump(r, a.json)
     print(a.output)

@@ -633,39 +633,36 @@ def fig_excess_path(run_dirs: Sequence[str], out: str, n=None, labels: Optional[
 # --------------------------------------------------------------------------
 def fig_compaction(run_dirs: Sequence[str], out: str, labels: Optional[Sequence[str]] = None,
                    t_end: Optional[float] = None, zone: float = 0.25, bin_diameters: float = 2.5,
-                   low: float = 0.8, bubble_time: float = 0.126) -> dict:
+                   low: float = 0.8, bubble_time: float = 0.126,
+                   at: Sequence[float] = (0.02, 0.04, 0.06, 0.08, 0.1, 0.126)) -> dict:
     """Fig. 6.2's bulk-modulus statements by number (:func:`gritpy.mixing.packing_compaction`):
     per run against time, the fall of the packing's bottom and top surfaces (the gap's fluid
-    compressed under the packing's weight; the bottom until grains rain out of it), the area fraction of the packing's upper zone relative to
-    release (its dilation: the thesis' "bubbles of low particle density ... in the top of the
-    cell" at 1 kPa, t <= 0.126 s) and the fraction of that zone below ``low`` times the
-    packing's density. The summary per run: the largest bottom drop (with the top's then) and the smallest dilation and
-    largest low-density fraction up to ``bubble_time``, each with its time."""
+    compressed under the packing's weight; the bottom until grains rain out of it), the area
+    fraction of the packing's upper zone relative to release (its dilation: the thesis'
+    "bubbles of low particle density ... in the top of the cell" at 1 kPa, t <= 0.126 s,
+    ``bubble_time``, marked) and the fraction of that zone below ``low`` times the packing's
+    density. ``rows``: the values at the snapshots nearest to the times ``at``."""
     from .mixing import packing_compaction
 
     plt = _plt()
     labels = _labels(run_dirs, labels)
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.4))
-    styles = {}
     res = dict(runs=[], zone=zone, bin_diameters=bin_diameters, low=low, bubble_time=bubble_time)
     for d, lab in zip(run_dirs, labels):
         snaps = [read_snapshot(p, velocity=False) for _, t, p in scan_snapshots(d) if t_end is None or t <= t_end + 1e-12]
         c = packing_compaction(snaps, zone=zone, bin_diameters=bin_diameters, low=low)
         t = np.asarray(c["times"])
-        dm = 2 * float(np.mean(snaps[0].radius))
         ln, = axes[0].plot(t, np.asarray(c["bottom_drop"]) * 1e3, label=f"{lab}: bottom")
         axes[0].plot(t, np.asarray(c["top_drop"]) * 1e3, "--", color=ln.get_color(), label=f"{lab}: top")
         axes[1].plot(t, c["dilation"], label=lab)
         axes[2].plot(t, c["low_area"], label=lab)
-        w = t <= bubble_time + 1e-12
-        i_drop, i_dil, i_low = (int(np.nanargmax(np.where(w, c["bottom_drop"], -np.inf))),
-                                int(np.nanargmin(np.where(w, c["dilation"], np.inf))),
-                                int(np.nanargmax(np.where(w, c["low_area"], -np.inf))))
-        res["runs"].append(dict(run=d, label=lab, diameter=dm, **{k: v for k, v in c.items()},
-                                summary=dict(max_bottom_drop=c["bottom_drop"][i_drop], t_max_bottom_drop=float(t[i_drop]),
-                                             top_drop=c["top_drop"][i_drop],
-                                             min_dilation=c["dilation"][i_dil], t_min_dilation=float(t[i_dil]),
-                                             max_low_area=c["low_area"][i_low], t_max_low_area=float(t[i_low]))))
+        rows = []
+        for ta in at:
+            if ta <= t[-1] + 1e-12:
+                k = int(np.argmin(np.abs(t - ta)))
+                rows.append({key: (float(t[k]) if key == "times" else c[key][k])
+                             for key in ("times", "bottom_drop", "top_drop", "com_drop", "dilation", "low_area")})
+        res["runs"].append(dict(run=d, label=lab, rows=rows, **c))
     for ax, yl in zip(axes, ("packing's bottom and top surfaces: drop [mm]", "upper zone: area fraction / at release",
                              f"upper zone: area below {low:g} x packing density")):
         ax.axvline(bubble_time, color="0.7", lw=0.6)
