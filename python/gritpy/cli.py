@@ -166,6 +166,13 @@ def _warn(messages, prefix="warning"):
         print(f"gritpy: {prefix}: {m}", file=sys.stderr)
 
 
+def _add_runs_args(p, labels_help=None):
+    """the run directories, the output picture and the curve (row) labels of a figure subcommand"""
+    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
+    p.add_argument("--labels", nargs="+", help=labels_help)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="gritpy", description=DESCRIPTION,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -325,9 +332,7 @@ def _add_thesis_parsers(sub):
     p = sub.add_parser("sequence", help="thesis figs 5.1/6.2/6.3: density pictures at equal time steps",
                        description="One row per run, grains grey/black by layer tag on white, at equal time "
                                    "steps (the same times in every row).")
-    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
-    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
-    p.add_argument("--labels", nargs="+", help="row labels (default: directory names)")
+    _add_runs_args(p, "row labels (default: directory names)")
     _add_time_args(p, 6)
     p.add_argument("--no-stripes", action="store_true", help="all grains black")
     p.add_argument("--layers-per-stripe", type=int, default=1, help="consecutive layer tags per stripe (default 1)")
@@ -337,9 +342,7 @@ def _add_thesis_parsers(sub):
                                    "boxes of a quarter layer thickness over its value for shuffled tags: 0 "
                                    "layered, 1 random), sorting index S (0 sorted columns, 1 random) and "
                                    "boundary roughness R [d] (cusp amplitude).")
-    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
-    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
-    p.add_argument("--labels", nargs="+")
+    _add_runs_args(p)
     p.add_argument("--colours", action="store_true", help="RGB layer colours instead of grey/black stripes")
     p.add_argument("--box-fraction", type=float, default=0.25,
                    help="entropy box side over the initial layer thickness (default 0.25)")
@@ -365,9 +368,7 @@ def _add_thesis_parsers(sub):
     p.add_argument("--json", help="write the numbers to this file")
 
     p = sub.add_parser("spectra", help="velocity histograms and wave numbers of density and velocity in time")
-    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
-    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
-    p.add_argument("--labels", nargs="+")
+    _add_runs_args(p)
     _add_time_args(p, 5)
     p.add_argument("--bin-diameters", type=float, default=2.5, help="field bin size (default 2.5 d)")
     p.add_argument("--ymin", type=float, help="only rows above this height [m] for the spectra")
@@ -379,9 +380,7 @@ def _add_thesis_parsers(sub):
                                    "gap's fluid compressed), the area fraction of its upper zone over its value at release, and "
                                    "the fraction of that zone below --low times the packing's density; the thesis' "
                                    "bubbles in the packing's top at 1 kPa for t <= 0.126 s.")
-    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
-    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
-    p.add_argument("--labels", nargs="+")
+    _add_runs_args(p)
     p.add_argument("--t-end", type=float, help="last time [s] (default the last snapshot)")
     p.add_argument("--zone", type=float, default=0.25, help="depth of the upper zone, fraction of the initial packing height (default 0.25)")
     p.add_argument("--bin-diameters", type=float, default=2.5, help="bin size (default 2.5 d)")
@@ -394,9 +393,7 @@ def _add_thesis_parsers(sub):
     p = sub.add_parser("excess", help="thesis fig 6.4: excess path length vs centre-of-mass drop",
                        description="Eq. 6.2 of the N lowest grains for each run; the second panel shows, for "
                                    "the first run, how it depends on the frame interval.")
-    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
-    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
-    p.add_argument("--labels", nargs="+")
+    _add_runs_args(p)
     _add_count_args(p, m=False)
     p.add_argument("--frame-interval", default="camera", help=FRAME_HELP + " (main panel)")
     p.add_argument("--intervals", type=float, nargs="+",
@@ -408,9 +405,7 @@ def _add_thesis_parsers(sub):
                        description="Delta d(t) of the pairs closer than 2 d among the M lowest grains, until a "
                                    "grain is 10 d from the floor, in three readings, with a t^b over the fit "
                                    "window, a two-segment fit (early/late exponents) and a block bootstrap.")
-    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
-    p.add_argument("-o", "--output", required=True, help="output picture (.png)")
-    p.add_argument("--labels", nargs="+")
+    _add_runs_args(p)
     _add_count_args(p, n=False)
     _add_pair_args(p)
     p.add_argument("--frame-interval", type=float, help="use frames this far apart [s]")
