@@ -112,8 +112,8 @@ def grain_bound(snap0, o, mu, T):
     rsg, kappa = np.maximum(at(rs), 0.15), at(kmu) * mu
     rho_m, rho_f = float(o.get("-grain_density", 2500)), float(o.get("-fluid_density", 0))
     rho_e = rho_m + (rho_f * (1 - np.minimum(rsg, 0.9)) / rsg if "-fluid_added_mass" in o else 0)
-    U, x_ = kappa * (rho_m - rho_f) * 9.81 * rsg / mu, T / (rho_e * kappa * rsg / mu)
-    m = np.where(x_ < 700, 1 - (2 / np.minimum(x_, 700)) * (np.exp(-np.minimum(x_, 700) / 2) - np.exp(-np.minimum(x_, 700))), 1.0)
+    U, x_ = kappa * (rho_m - rho_f) * 9.81 * rsg / mu, np.minimum(T / (rho_e * kappa * rsg / mu), 700)
+    m = 1 - (2 / x_) * (np.exp(-x_ / 2) - np.exp(-x_))  # the mean of 1 - exp(-t/tau) over [T/2, T], as in bounds()
     return float(np.sum(w * U * m) / np.sum(w))
 
 
