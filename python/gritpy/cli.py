@@ -31,6 +31,7 @@ subcommands:
   autocorr   thesis fig 6.1: C_x, C_y maps (eq 6.1) at equal steps, wave number of the C_y lines
   spectra    thesis ch. 6: velocity histograms, wave numbers of density and velocity fields in time
   compaction thesis fig 6.2: the packing's drop and the dilation of its upper zone (bulk modulus)
+  contrast   thesis fig 5.1: density of the fingers and empty share of the gap below the packing
   excess     thesis fig 6.4: excess path length vs centre-of-mass drop, frame-interval dependence
   pairs      thesis fig 6.5: pair separation in three readings, power-law fits, local slopes
   exponent   pair-separation exponent of several runs (seeds), mean and spread per viscosity
@@ -373,6 +374,22 @@ def _add_thesis_parsers(sub):
     p.add_argument("--bin-diameters", type=float, default=2.5, help="field bin size (default 2.5 d)")
     p.add_argument("--ymin", type=float, help="only rows above this height [m] for the spectra")
     p.add_argument("--ymax", type=float, help="only rows below this height [m] for the spectra")
+    p.add_argument("--json", help="write the numbers to this file")
+
+    p = sub.add_parser("contrast", help="thesis fig 5.1: the density contrast of fingers and bubbles below the packing",
+                       description="Per run: the density at which the grains that have left the packing sit (binned area "
+                                   "fraction over the packing's; 1 = fingers as dense as the packing, ~0 = single grains "
+                                   "raining), and the empty share of the gap below the packing, against the fraction of grains "
+                                   "fallen, so that air and water/glycerol are compared at the same stage of their fall.")
+    _add_runs_args(p)
+    p.add_argument("--t-end", type=float, help="last time [s] (default the last snapshot)")
+    p.add_argument("--every", type=int, default=1, help="use every k-th snapshot (default 1)")
+    p.add_argument("--bin-diameters", type=float, default=2.5, help="bin size (default 2.5 d)")
+    p.add_argument("--margin", type=float, default=2.0,
+                   help="the gap zone starts this many d below the packing's bottom at release (default 2)")
+    p.add_argument("--empty", type=float, default=0.1, help="empty threshold, fraction of the packing's density (default 0.1)")
+    p.add_argument("--at", type=float, nargs="+", default=[0.005, 0.01, 0.025, 0.05],
+                   help="fallen fractions of the printed table (default 0.005 0.01 0.025 0.05)")
     p.add_argument("--json", help="write the numbers to this file")
 
     p = sub.add_parser("compaction", help="thesis fig 6.2: the packing's drop and the dilation of its upper zone",
@@ -796,6 +813,30 @@ def _cmd_compaction(a):
     return 0
 
 
+def _cmd_contrast(a):
+    from .figures import _dump, fig_contrast
+
+    if a.every < 1:
+        raise ValueError(f"contrast: --every must be >= 1, got {a.every}")
+    r = fig_contrast(a.runs, a.output, labels=a.labels, t_end=a.t_end, every=a.every, bin_diameters=a.bin_diameters,
+                     margin_diameters=a.margin, empty=a.empty, at=a.at)
+    print(f"gap zone: below {r['margin_diameters']:g} d under the packing's bottom at release; bins of "
+          f"{r['bin_diameters']:g} d; empty: below {r['empty']:g} x the packing's density")
+    print("run | fallen fraction | t [s] | fallen grains' density / packing's: mean (10, 50, 90 %) | empty share of the gap zone | lowest grain [mm]")
+    for run in r["runs"]:
+        if not run["rows"]:
+            print(f"{run['label']} | the fallen fraction reaches none of --at: at most "
+                  f"{max(run['fallen_fraction']):.2g}")
+        for w in run["rows"]:
+            q = w["finger_density_q"]
+            print(f"{run['label']} | {w['fallen_fraction']:.4f} | {w['time']:.4g} | {w['finger_density']:.3f} "
+                  f"({q[0]:.2f}, {q[1]:.2f}, {q[2]:.2f}) | {w['empty_area']:.3f} | {w['lowest'] * 1e3:.2f}")
+    if a.json:
+        _dump(r, a.json)
+    print(a.output)
+    return 0
+
+
 def _cmd_excess(a):
     from .figures import _dump, fig_excess_path
 
@@ -940,7 +981,7 @@ COMMANDS = {
     "civ": _cmd_civ, "civ-check": _cmd_civ_check, "stats": _cmd_stats, "mixing": _cmd_mixing,
     "figures": _cmd_figures, "synth": _cmd_synth,
     "sequence": _cmd_sequence, "settled": _cmd_settled, "autocorr": _cmd_autocorr, "spectra": _cmd_spectra,
-    "compaction": _cmd_compaction, "excess": _cmd_excess, "pairs": _cmd_pairs, "exponent": _cmd_exponent,
+    "compaction": _cmd_compaction, "contrast": _cmd_contrast, "excess": _cmd_excess, "pairs": _cmd_pairs, "exponent": _cmd_exponent,
 }
 
 

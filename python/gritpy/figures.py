@@ -676,6 +676,47 @@ def fig_compaction(run_dirs: Sequence[str], out: str, labels: Optional[Sequence[
 
 
 # --------------------------------------------------------------------------
+# the density contrast of fingers and bubbles (fig 5.1)
+# --------------------------------------------------------------------------
+def fig_contrast(run_dirs: Sequence[str], out: str, labels: Optional[Sequence[str]] = None,
+                 t_end: Optional[float] = None, every: int = 1, bin_diameters: float = 2.5,
+                 margin_diameters: float = 2.0, empty: float = 0.1,
+                 at: Sequence[float] = (0.005, 0.01, 0.025, 0.05)) -> dict:
+    """Fig. 5.1's density contrast by number (:func:`gritpy.mixing.gap_contrast`): per run, the
+    density at which the fallen grains sit (1: fingers as dense as the packing) and the empty
+    share of the gap zone, both against the fallen fraction, so that runs of different speed
+    (air and water/glycerol) are compared at the same stage. ``rows``: the values where the
+    fallen fraction first reaches each of ``at``."""
+    from .mixing import at_fallen_fraction, gap_contrast
+
+    plt = _plt()
+    labels = _labels(run_dirs, labels)
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3.4))
+    res = dict(runs=[], bin_diameters=bin_diameters, margin_diameters=margin_diameters, empty=empty)
+    for d, lab in zip(run_dirs, labels):
+        entries = [e for e in scan_snapshots(d) if t_end is None or e[1] <= t_end + 1e-12]
+        entries = entries[:1] + entries[1::max(1, int(every))]
+        c = gap_contrast([read_snapshot(p, velocity=False) for _, _, p in entries], bin_diameters=bin_diameters,
+                         margin_diameters=margin_diameters, empty=empty)
+        f = np.asarray(c["fallen_fraction"])
+        ok = f > 0
+        q = np.asarray(c["finger_density_q"])
+        ln, = axes[0].semilogx(f[ok], np.asarray(c["finger_density"])[ok], label=lab)
+        axes[0].fill_between(f[ok], q[ok, 0], q[ok, 2], color=ln.get_color(), alpha=0.15, lw=0)
+        axes[1].semilogx(f[ok], np.asarray(c["empty_area"])[ok], label=lab)
+        res["runs"].append(dict(run=d, label=lab, rows=at_fallen_fraction(c, at), **c))
+    axes[0].set_ylabel("fallen grains: local density / packing's (mean, 10-90 %)", fontsize=8)
+    axes[1].set_ylabel(f"gap zone: area below {empty:g} x packing density", fontsize=8)
+    for ax in axes:
+        ax.set_xlabel("fallen fraction of the grains", fontsize=8)
+        ax.legend(fontsize=6)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.14, top=0.95, wspace=0.3)
+    fig.savefig(str(out), dpi=130)
+    plt.close(fig)
+    return res
+
+
+# --------------------------------------------------------------------------
 # pair separation (fig 6.5) and the exponent over seeds
 # --------------------------------------------------------------------------
 def pair_analysis(run_dir: str, m=None, kind: str = "mean", fit_tmin: Optional[float] = None,

@@ -939,3 +939,89 @@ def packing_compaction(series, zone: float = 0.25, bin_diameters: float = 2.5, l
         out["dilation"].append(m / z0 if z0 else float("nan"))
         out["low_area"].append(float(np.mean(zphi < low * ref)) if zphi.size else float("nan"))
     return out
+
+
+# --------------------------------------------------------------------------
+# the density contrast of fingers and bubbles below the packing (thesis fig. 5.1)
+# --------------------------------------------------------------------------
+def gap_contrast(series, bin_diameters: float = 2.5, margin_diameters: float = 2.0, empty: float = 0.1) -> dict:
+    """Fig. 5.1's "density contrast between bubbles and fingers", by number, in the gap below
+    the packing (the thesis: less pronounced in water/glycerol than in air, where dense fingers
+    fall between empty bubbles).
+
+    ``series``: Snapshot objects in time order (the first at release). The area fraction is
+    binned in squares of ``bin_diameters`` mean diameters (:func:`gritpy.stats.area_fraction`)
+    and divided by the packing's density (the median of the bins above 0.3 at release). The
+    gap zone is the bin rows that lie wholly below the lowest grain centre at release less
+    ``margin_diameters`` d; its grains are the *fallen* ones (none at release).
+    Per snapshot:
+
+    - ``fallen_fraction``: the fallen grains' share of all grains;
+    - ``finger_density``: the mean over the fallen grains (area-weighted) of the density of the
+      bin each sits in: 1 for grains falling in fingers as dense as the packing, ~0 for single
+      grains raining through the fluid;
+    - ``finger_density_q``: the 10, 50 and 90 % quantiles of that density over the fallen grains;
+    - ``empty_area``: the share of the gap zone's bins (down to the row of the lowest fallen
+      grain) below ``empty`` times the packing's density: the bubbles and the clear fluid;
+    - ``lowest``: the height of the lowest fallen grain [m].
+    """
+    from .stats import area_fraction
+
+    series = list(series)
+    if not series:
+        raise ValueError("no snapshots")
+    s0 = series[0]
+    d = 2 * float(np.mean(s0.radius))
+    b = bin_diameters * d
+    nx, ny = max(1, int(round(s0.cell_width / b))), max(1, int(round(s0.cell_height / b)))
+    hy = s0.cell_height / ny
+    phi0 = area_fraction(s0.position, s0.radius, s0.cell_width, s0.cell_height, nx, ny)
+    full = phi0[phi0 > 0.3]
+    if not full.size:
+        raise ValueError("no packing: no bin has an area fraction above 0.3 at release")
+    ref = float(np.median(full))
+    bot0 = float(np.min(np.asarray(s0.position)[:, 1]))
+    cut = int(np.floor((bot0 - margin_diameters * d) / hy))  # rows 0 .. cut-1 form the gap zone
+    if cut < 1:
+        raise ValueError(f"no gap below the packing: its bottom surface is at {bot0:g} m")
+    out = dict(times=[], fallen_fraction=[], finger_density=[], finger_density_q=[], empty_area=[], lowest=[],
+               ref_density=ref, bin_size=b, zone_top=cut * hy, packing_bottom=bot0, empty=empty)
+    for s in series:
+        pos = np.asarray(s.position, dtype=np.float64)
+        area = np.pi * np.asarray(s.radius, dtype=np.float64) ** 2
+        rho = area_fraction(pos, s.radius, s.cell_width, s.cell_height, nx, ny) / ref
+        ix = np.clip((pos[:, 0] / s.cell_width * nx).astype(np.int64), 0, nx - 1)
+        iy = np.clip((pos[:, 1] / s.cell_height * ny).astype(np.int64), 0, ny - 1)
+        fallen = iy < cut
+        out["times"].append(float(s.time))
+        out["fallen_fraction"].append(float(np.count_nonzero(fallen)) / pos.shape[0])
+        if not np.any(fallen):
+            for k in ("finger_density", "empty_area", "lowest"):
+                out[k].append(float("nan"))
+            out["finger_density_q"].append([float("nan")] * 3)
+            continue
+        rg = rho[iy[fallen], ix[fallen]]
+        w = area[fallen]
+        out["finger_density"].append(float(np.sum(w * rg) / np.sum(w)))
+        out["finger_density_q"].append([float(q) for q in np.quantile(rg, (0.1, 0.5, 0.9))])
+        low_row = int(iy[fallen].min())
+        out["empty_area"].append(float(np.mean(rho[low_row:cut] < empty)))
+        out["lowest"].append(float(pos[fallen, 1].min()))
+    return out
+
+
+def at_fallen_fraction(contrast: dict, fractions: Sequence[float]) -> list:
+    """The rows of :func:`gap_contrast` at the first snapshots whose fallen fraction reaches
+    each of ``fractions`` (runs compared at the same stage of their fall, not at the same time);
+    fractions never reached are left out."""
+    f = np.asarray(contrast["fallen_fraction"])
+    rows = []
+    for fr in fractions:
+        k = np.flatnonzero(f >= fr)
+        if k.size:
+            k = int(k[0])
+            rows.append(dict(fraction=float(fr), time=contrast["times"][k], fallen_fraction=float(f[k]),
+                             finger_density=contrast["finger_density"][k],
+                             finger_density_q=contrast["finger_density_q"][k],
+                             empty_area=contrast["empty_area"][k], lowest=contrast["lowest"][k]))
+    return rows

@@ -302,3 +302,19 @@ def test_default_pair_separation_is_the_mean_pair_distance(runs, tmp_path):
     assert pr["kind"] == "mean" and {"b"} <= set(pr["fits"]["vector"]) and {"b"} <= set(pr["fits"]["mean"])
     line = [ln for ln in r.stdout.splitlines() if "<- default" in ln]
     assert len(line) == 1 and line[0].strip().startswith("mean ")
+
+
+def test_cli_contrast(runs, tmp_path):
+    """gritpy contrast: the packing falls as a whole (the fingers' fall of 1.5-3.2 mm in 20 ms
+    takes it below its lowest grain at release), so grains leave it, the printed rows are those
+    of the fallen fractions reached, and the fallen grains sit at about the packing's density"""
+    run = runs / "fingers"
+    r = _cli("contrast", run, "-o", tmp_path / "c.png", "--json", tmp_path / "c.json", "--at", "0.01", "0.1", "2")
+    assert r.returncode == 0, r.stderr
+    c = json.loads((tmp_path / "c.json").read_text())["runs"][0]
+    assert c["fallen_fraction"][0] == 0 and c["fallen_fraction"][-1] > 0.1
+    assert [w["fraction"] for w in c["rows"]] == [0.01, 0.1]  # 2 (all grains, and more) is never reached
+    assert sum(1 for ln in r.stdout.splitlines() if ln.startswith("fingers | ")) == 2
+    assert 0.5 < c["rows"][1]["finger_density"] < 1.5
+    r = _cli("contrast", run, "-o", tmp_path / "c.png", "--every", "0")
+    assert r.returncode != 0 and "--every must be >= 1" in r.stderr

@@ -561,3 +561,37 @@ def test_packing_compaction_translation_and_stretched_top():
     assert c["top_drop"][2] == pytest.approx(-0.25 * (ys[-1] - yc), rel=0.1)  # the top rose
     assert c["dilation"][2] == pytest.approx(0.8, abs=0.03)
     assert c["low_area"][2] > 0.7
+
+
+def test_gap_contrast_dense_finger_against_raining_grains():
+    """fig. 5.1's contrast on a lattice block: 100 grains moved as one block of 2 x 2 bins into
+    the gap sit at the packing's density (1) and leave 66 of the 70 bins of their rows empty;
+    the same grains one per bin sit at 1/25 of it (a bin holds 25 lattice sites)"""
+    from gritpy.mixing import at_fallen_fraction, gap_contrast
+
+    r, W, H = 7e-5, 0.0098, 0.028  # bins of 5 d: 14 x 40, 5 lattice sites a side
+    b = 10 * r
+    xs = r + 2 * r * np.arange(70)
+    ys = 0.0077 + r + 2 * r * np.arange(70)  # bin rows 11 ... 24
+    X, Y = np.meshgrid(xs, ys)
+    p0 = np.column_stack([X.ravel(), Y.ravel()])
+    block = (p0[:, 0] < 2 * b) & (p0[:, 1] < 0.0077 + 2 * b)  # 10 x 10 grains, bins (11-12, 0-1)
+    assert block.sum() == 100
+    p1 = p0.copy()
+    p1[block, 1] -= 6 * b  # to bin rows 5-6, lattice-aligned
+    p2 = p0.copy()
+    k = np.arange(100)
+    p2[block] = np.column_stack([(k % 14 + 0.5) * b, (k // 14 + 0.5) * b])  # one grain in each of 100 gap bins
+    c = gap_contrast([_block_snapshot(p, r, t, W, H) for p, t in ((p0, 0), (p1, 1), (p2, 2))],
+                     bin_diameters=5, margin_diameters=2, empty=0.1)
+    assert c["zone_top"] == pytest.approx(10 * b)  # the lowest centre 0.0077 + r, less 2 d, rounded down to a bin row
+    assert c["fallen_fraction"] == pytest.approx([0, 100 / 4900, 100 / 4900])
+    assert np.isnan(c["finger_density"][0])
+    assert c["finger_density"][1] == pytest.approx(1.0, abs=1e-12)
+    assert c["finger_density"][2] == pytest.approx(1 / 25, abs=1e-12)
+    np.testing.assert_allclose(c["finger_density_q"][2], 1 / 25)
+    assert c["empty_area"][1] == pytest.approx(66 / 70)
+    assert c["empty_area"][2] == pytest.approx(1.0)  # single grains are below 0.1 x the packing's density
+    assert c["lowest"][1] == pytest.approx(0.0077 + r - 6 * b)
+    rows = at_fallen_fraction(c, (0.01, 0.5))
+    assert len(rows) == 1 and rows[0]["time"] == 1
