@@ -4,7 +4,8 @@
 #   runs/thesis/run.sh list                 the runs, their scene, variant and stop criterion
 #   runs/thesis/run.sh run NAME             run (or resume) one run; NAME from the list, +sK for seed K
 #   runs/thesis/run.sh all [strip|full]     every run of a variant (default: strip), in the list's order
-#   runs/thesis/run.sh figures              gritpy's thesis figures of every finished run, and b against mu over the sweep's seeds
+#   runs/thesis/run.sh figures              gritpy's thesis figures of every finished run, b against mu over the sweep's seeds,
+#                                           the bulk sweep's compaction and air against water/glycerol's density contrast
 #   runs/thesis/run.sh status               the log: wall time, steps, simulated time, how each run ended
 #   runs/thesis/run.sh check                every run's options validated (-grit_check), nothing computed
 #
@@ -177,6 +178,16 @@ figures() {
     PYTHONPATH=python $PY -m gritpy compaction "${bulk[@]}" -o "$OUT/figures/compaction_bulk.png" --json "$OUT/figures/compaction_bulk.json"
     PYTHONPATH=python $PY -m gritpy excess "${bulk[@]}" -o "$OUT/figures/excess_bulk.png" --json "$OUT/figures/excess_bulk.json"
   fi
+  # fig. 5.1: the density contrast of fingers and bubbles, air against water/glycerol, compared
+  # at equal fallen fractions (the first 0.5-5 % of the grains): finished or not, since
+  # water/glycerol takes 20-60 s to settle but shows its fingers in the first 2 s
+  local v
+  for v in "" -strip; do
+    if ls "$OUT/air$v"/snap_*.h5 > /dev/null 2>&1 && ls "$OUT/glycerol$v"/snap_*.h5 > /dev/null 2>&1; then
+      PYTHONPATH=python $PY -m gritpy contrast "$OUT/air$v" "$OUT/glycerol$v" --labels air water/glycerol \
+        -o "$OUT/figures/contrast$v.png" --json "$OUT/figures/contrast$v.json"
+    fi
+  done
 }
 
 case "${1:-list}" in
@@ -192,5 +203,5 @@ case "${1:-list}" in
   figures) figures ;;
   check) check ;;
   status) column -t -s $'\t' "$OUT/runs.tsv" 2>/dev/null || echo "no runs logged in $OUT" ;;
-  *) sed -n '2,8p' "$0"; exit 2 ;;
+  *) sed -n '2,9p' "$0"; exit 2 ;;
 esac
