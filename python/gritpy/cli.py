@@ -773,6 +773,8 @@ def _cmd_autocorr(a):
     for t, ln in zip(r["times"], r["lines"]):
         txt = "no lines" if not ln or not np.isfinite(ln["k"]) else \
             f"C_y lines: k = {ln['k']:.4g} rad/m, spacing {ln['wavelength'] * 1e3:.3g} mm"
+        if ln and np.isfinite(ln.get("half_width", np.nan)):
+            txt += f"; central line half width {ln['half_width'] * 1e3:.3g} mm"
         print(f"t = {t:.4g} s: {txt}")
     if a.json:
         _dump(r, a.json)

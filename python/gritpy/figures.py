@@ -348,6 +348,10 @@ def cy_line_wavenumber(C: np.ndarray, hx: float, hy: float, band: Optional[float
     line spacing lambda is the first maximum at d_x > 0 that follows a
     minimum (parabolic vertex through the three points around it), and
     k = 2 pi / lambda.  ``contrast`` = maximum - minimum (no lines: NaN).
+    ``half_width``: the half width at half height of the central line (the
+    d_x > 0 where the averaged profile first falls below half its value at
+    d_x = 0, interpolated linearly; the thesis' lines are "thinner" in
+    water/glycerol); NaN when it never does.
     Eq. 6.1 is not divided by the number of overlapping points, which
     tapers C by (1 - |d_x| / L) and moves a peak at lambda by about
     -lambda^2 / (4 pi^2 (L - lambda)); cf. docs/thesis.md."""
@@ -358,7 +362,12 @@ def cy_line_wavenumber(C: np.ndarray, hx: float, hy: float, band: Optional[float
     nb = max(0, min(nb, cy))
     prof = C[cy - nb:cy + nb + 1].mean(axis=0)
     p = 0.5 * (prof[cx:] + prof[cx::-1])
-    out = dict(k=float("nan"), wavelength=float("nan"), contrast=float("nan"), profile=p, band_rows=nb)
+    out = dict(k=float("nan"), wavelength=float("nan"), contrast=float("nan"), profile=p, band_rows=nb,
+               half_width=float("nan"))
+    below = np.flatnonzero(p[1:] < 0.5 * p[0]) + 1 if p[0] > 0 else np.array([], dtype=int)
+    if below.size:
+        j = int(below[0])
+        out["half_width"] = float((j - 1 + (p[j - 1] - 0.5 * p[0]) / (p[j - 1] - p[j])) * hx)
     imin = None
     for i in range(1, p.size - 1):
         if imin is None:
@@ -443,7 +452,7 @@ def fig_autocorrelation(run_dir: str, out: str, n_times: int = 5, bin_diameters:
                 ax.set_xlabel("d_x [cm]", fontsize=8)
         res["times"].append(t)
         res["lines"].append(None if line is None else dict(k=line["k"], wavelength=line["wavelength"],
-                                                            contrast=line["contrast"]))
+                                                            contrast=line["contrast"], half_width=line["half_width"]))
     if im is not None:
         fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8)
     fig.suptitle(f"velocity autocorrelation (eq. 6.1), {source}{' - ' + label if label else ''}", fontsize=9)

@@ -104,6 +104,15 @@ def test_cy_line_wavenumber_and_coarsening():
         assert abs(r["wavelength"] - lam) <= 1.0, (lam, r["wavelength"])
         ks.append(r["k"])
     assert all(a > b for a, b in zip(ks, ks[1:]))
+    # the central line's half width: on a map C = exp(-d_x^2 / (4 s^2)) (the C_y of a Gaussian
+    # ridge of width s) the half height is at 2 s sqrt(ln 2); linear interpolation between grid
+    # points of spacing h errs by at most h^2 max|C''| / (8 |C'|) there, < 0.05 h for s = 3 h
+    s = 3.0
+    dx = np.arange(-(nx - 1), nx) * 0.5  # h = 0.5
+    C = np.tile(np.exp(-dx ** 2 / (4 * s ** 2)), (2 * ny - 1, 1))
+    r = cy_line_wavenumber(C, 0.5, 1.0)
+    assert abs(r["half_width"] - 2 * s * np.sqrt(np.log(2))) < 0.05 * 0.5, r["half_width"]
+    assert np.isnan(cy_line_wavenumber(np.ones_like(C), 0.5, 1.0)["half_width"])  # never falls to half
     # white noise: no lines above the noise, or a meaningless short one; a constant row band gives none
     _, uy = velocity_stripes(nx, ny, 1e9, 0.0, noise=1.0, seed=3)
     r = cy_line_wavenumber(autocorrelation_2d(uy), 1.0, 1.0)
