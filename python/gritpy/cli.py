@@ -174,6 +174,13 @@ def _add_runs_args(p, labels_help=None):
     p.add_argument("--labels", nargs="+", help=labels_help)
 
 
+def _add_packing_args(p):
+    """the runs, the last time and the bin size of the packing measures (compaction, contrast)"""
+    _add_runs_args(p)
+    p.add_argument("--t-end", type=float, help="last time [s] (default the last snapshot)")
+    p.add_argument("--bin-diameters", type=float, default=2.5, help="bin size (default 2.5 d)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="gritpy", description=DESCRIPTION,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -381,10 +388,8 @@ def _add_thesis_parsers(sub):
                                    "fraction over the packing's; 1 = fingers as dense as the packing, ~0 = single grains "
                                    "raining), and the empty share of the gap below the packing, against the fraction of grains "
                                    "fallen, so that air and water/glycerol are compared at the same stage of their fall.")
-    _add_runs_args(p)
-    p.add_argument("--t-end", type=float, help="last time [s] (default the last snapshot)")
+    _add_packing_args(p)
     p.add_argument("--every", type=int, default=1, help="use every k-th snapshot (default 1)")
-    p.add_argument("--bin-diameters", type=float, default=2.5, help="bin size (default 2.5 d)")
     p.add_argument("--margin", type=float, default=2.0,
                    help="the gap zone starts this many d below the packing's bottom at release (default 2)")
     p.add_argument("--empty", type=float, default=0.1, help="empty threshold, fraction of the packing's density (default 0.1)")
@@ -397,10 +402,8 @@ def _add_thesis_parsers(sub):
                                    "gap's fluid compressed), the area fraction of its upper zone over its value at release, and "
                                    "the fraction of that zone below --low times the packing's density; the thesis' "
                                    "bubbles in the packing's top at 1 kPa for t <= 0.126 s.")
-    _add_runs_args(p)
-    p.add_argument("--t-end", type=float, help="last time [s] (default the last snapshot)")
+    _add_packing_args(p)
     p.add_argument("--zone", type=float, default=0.25, help="depth of the upper zone, fraction of the initial packing height (default 0.25)")
-    p.add_argument("--bin-diameters", type=float, default=2.5, help="bin size (default 2.5 d)")
     p.add_argument("--low", type=float, default=0.8, help="low-density threshold, fraction of the packing's density (default 0.8)")
     p.add_argument("--bubble-time", type=float, default=0.126, help="time marked in the plots [s] (default 0.126, the thesis' end of the bubbles at 1 kPa)")
     p.add_argument("--at", type=float, nargs="+", default=[0.02, 0.04, 0.06, 0.08, 0.1, 0.126],

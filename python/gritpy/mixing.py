@@ -885,6 +885,26 @@ def packing_surfaces(position, cell_width: float, column_width: float, q: float 
     return float(np.median(tops)), float(np.median(bots))
 
 
+def _release_bins(series, bin_diameters: float):
+    """The snapshots as a list, the first (release), its mean diameter d, the bin size
+    ``bin_diameters`` d and the grid (nx, ny) of square-ish bins over the cell, and the
+    packing's density: the median area fraction of the bins above 0.3 at release."""
+    from .stats import area_fraction
+
+    series = list(series)
+    if not series:
+        raise ValueError("no snapshots")
+    s0 = series[0]
+    d = 2 * float(np.mean(s0.radius))
+    b = bin_diameters * d
+    nx, ny = max(1, int(round(s0.cell_width / b))), max(1, int(round(s0.cell_height / b)))
+    phi0 = area_fraction(s0.position, s0.radius, s0.cell_width, s0.cell_height, nx, ny)
+    full = phi0[phi0 > 0.3]
+    if not full.size:
+        raise ValueError("no packing: no bin has an area fraction above 0.3 at release")
+    return series, s0, d, b, nx, ny, float(np.median(full))
+
+
 def packing_compaction(series, zone: float = 0.25, bin_diameters: float = 2.5, low: float = 0.8) -> dict:
     """How the packing is squeezed down and opened up (thesis fig. 6.2: at 1 kPa "bubbles of
     low particle density occur in the packing of grains in the top of the cell", and "the
@@ -902,20 +922,9 @@ def packing_compaction(series, zone: float = 0.25, bin_diameters: float = 2.5, l
     (the median area fraction of the bins above 0.3 at t0): the low-density patches."""
     from .stats import area_fraction
 
-    series = list(series)
-    if not series:
-        raise ValueError("no snapshots")
-    s0 = series[0]
-    d = 2 * float(np.mean(s0.radius))
-    b = bin_diameters * d
-    nx, ny = max(1, int(round(s0.cell_width / b))), max(1, int(round(s0.cell_height / b)))
+    series, s0, d, b, nx, ny, ref = _release_bins(series, bin_diameters)
     hy = s0.cell_height / ny
     yc = (np.arange(ny) + 0.5) * hy
-    phi0 = area_fraction(s0.position, s0.radius, s0.cell_width, s0.cell_height, nx, ny)
-    full = phi0[phi0 > 0.3]
-    if not full.size:
-        raise ValueError("no packing: no bin has an area fraction above 0.3 at release")
-    ref = float(np.median(full))
     top0, bot0 = packing_surfaces(s0.position, s0.cell_width, b)
     depth = zone * (top0 - bot0)
 
@@ -967,19 +976,8 @@ def gap_contrast(series, bin_diameters: float = 2.5, margin_diameters: float = 2
     """
     from .stats import area_fraction
 
-    series = list(series)
-    if not series:
-        raise ValueError("no snapshots")
-    s0 = series[0]
-    d = 2 * float(np.mean(s0.radius))
-    b = bin_diameters * d
-    nx, ny = max(1, int(round(s0.cell_width / b))), max(1, int(round(s0.cell_height / b)))
+    series, s0, d, b, nx, ny, ref = _release_bins(series, bin_diameters)
     hy = s0.cell_height / ny
-    phi0 = area_fraction(s0.position, s0.radius, s0.cell_width, s0.cell_height, nx, ny)
-    full = phi0[phi0 > 0.3]
-    if not full.size:
-        raise ValueError("no packing: no bin has an area fraction above 0.3 at release")
-    ref = float(np.median(full))
     bot0 = float(np.min(np.asarray(s0.position)[:, 1]))
     cut = int(np.floor((bot0 - margin_diameters * d) / hy))  # rows 0 .. cut-1 form the gap zone
     if cut < 1:
