@@ -435,10 +435,13 @@ def _add_thesis_parsers(sub):
     p = sub.add_parser("exponent", help="pair-separation exponent over seeds, grouped by viscosity",
                        description="b of Delta d = a t^b for each run and, per viscosity (-fluid_viscosity of "
                                    "the run), the mean, standard deviation over seeds and standard error.")
-    p.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    p.add_argument("runs", nargs="*", metavar="RUN_DIR")
     _add_count_args(p, n=False)
     _add_pair_args(p)
     p.add_argument("--no-group", action="store_true", help="one group for all runs")
+    p.add_argument("--merge", nargs="+", default=[], metavar="JSON",
+                   help="earlier results (--json of this command, same --kind, --m and fit settings) whose runs "
+                        "join the groups without their snapshots; a run given as RUN_DIR replaces one of the same name")
     p.add_argument("--json", help="write the numbers to this file")
     p.add_argument("-o", "--output", help="plot b against the viscosity (with the thesis' values) to this PNG")
 
@@ -903,9 +906,16 @@ def _cmd_pairs(a):
 def _cmd_exponent(a):
     from .figures import _dump, pair_exponents
 
+    if not a.runs and not a.merge:
+        print("gritpy exponent: give run directories (RUN_DIR) or earlier results (--merge JSON)", file=sys.stderr)
+        return 2
     r = pair_exponents(a.runs, kind=a.kind, group_by="none" if a.no_group else "viscosity", m=a.m,
-                       fit_tmin=a.fit_tmin, fit_tmax=a.fit_tmax, origin=_origin(a.origin))
+                       fit_tmin=a.fit_tmin, fit_tmax=a.fit_tmax, origin=_origin(a.origin), merge=a.merge)
     for run in r["runs"]:
+        if "merged_from" in run:
+            print(f"{run['run']}: mu = {run['viscosity']}, b = "
+                  f"{'-' if run['b'] is None else format(run['b'], '.3f')} (from {run['merged_from']})")
+            continue
         if run["b"] is None:
             print(f"{run['run']}: no fit")
             continue

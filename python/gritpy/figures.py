@@ -52,6 +52,8 @@ __all__ = [
     "fig_pair_separation",
     "pair_analysis",
     "pair_exponents",
+    "merge_exponent_runs",
+    "group_exponents",
     "make_figures",
 ]
 
@@ -836,15 +838,23 @@ def fig_pair_separation(run_dirs: Sequence[str], out: str, labels: Optional[Sequ
     return dict(runs=res)
 
 
-def pair_exponents(run_dirs: Sequence[str], kind: str = "mean", group_by: str = "viscosity", **kw) -> dict:
+def pair_exponents(run_dirs: Sequence[str], kind: str = "mean", group_by: str = "viscosity",
+                   merge: Sequence[str] = (), **kw) -> dict:
     """The pair-separation exponent b of several runs (seeds), grouped by
     viscosity (from each run's -fluid_viscosity; ``group_by='none'``: one
     group): per group the mean, the sample standard deviation over the
     seeds and the standard error of the mean (:func:`gritpy.mixing.seed_spread`),
     and per run b, its residual standard error, its block-bootstrap
     standard error and the fit window.  Keyword arguments go to
-    :func:`pair_analysis` (fit window, counts, origin)."""
+    :func:`pair_analysis` (fit window, counts, origin).
+
+    ``merge``: JSON files of earlier results (``gritpy exponent --json``)
+    whose runs join the groups without their snapshots, so that a sweep
+    measured over several sessions (or machines) is summarised in one
+    place; see :func:`merge_exponent_runs`."""
     kw.setdefault("bootstrap", 100)
+    settings = dict(kind=kind, m=kw.get("m"), fit_tmin=kw.get("fit_tmin"), fit_tmax=kw.get("fit_tmax"),
+                    origin=kw.get("origin", "release"))
     runs = []
     for d in run_dirs:
         a = pair_analysis(d, kind=kind, **kw)
@@ -853,6 +863,48 @@ def pair_exponents(run_dirs: Sequence[str], kind: str = "mean", group_by: str = 
                          bootstrap_se=(a["bootstrap"] or {}).get("se"), fit_window=a["fit_window"],
                          n_pairs=a["n_pairs"], count=a["count"]["count"], broken=a["broken"][a["kind"]],
                          intermediate=a["intermediate"][a["kind"]]))
+    runs = merge_exponent_runs(runs, merge, settings)
+    return dict(kind=kind, settings=settings, groups=group_exponents(runs, group_by), runs=runs)
+
+
+def merge_exponent_runs(runs: list, merge: Sequence[str], settings: dict) -> list:
+    """``runs`` followed by the runs of the earlier results in the JSON files
+    ``merge`` (each marked with ``merged_from``).  A run analysed afresh
+    replaces a merged one of the same directory name.  The files must have
+    been made with the same reading (``kind``) and, where they record them
+    (``settings``), the same count and fit settings; otherwise the exponents
+    would not be comparable and a ValueError names the difference.  Merged
+    runs must also have the fresh runs' grain count (the M of the pairs)."""
+    fresh = {os.path.basename(os.path.normpath(r["run"])) for r in runs}
+    counts = {r["count"] for r in runs}
+    out = list(runs)
+    for path in merge:
+        with open(path) as fh:
+            old = json.load(fh)
+        if old.get("kind") != settings["kind"]:
+            raise ValueError(f"--merge {path}: made with --kind {old.get('kind')}, not {settings['kind']}")
+        for key, val in (old.get("settings") or {}).items():
+            if key != "kind" and val != settings.get(key):
+                raise ValueError(f"--merge {path}: made with {key} = {val!r}, here {settings.get(key)!r}")
+        for r in old.get("runs", []):
+            name = os.path.basename(os.path.normpath(r["run"]))
+            if name in fresh:
+                continue
+            if not counts:
+                counts.add(r.get("count"))
+            if r.get("count") not in counts:
+                raise ValueError(f"--merge {path}: run {r['run']} used {r.get('count')} grains, here "
+                                 f"{sorted(counts)}: pass the same --m")
+            fresh.add(name)
+            out.append(dict(r, merged_from=path))
+    return out
+
+
+def group_exponents(runs: Sequence[dict], group_by: str = "viscosity") -> list:
+    """Per group (viscosity, or ``group_by='none'``: one) of ``runs`` (entries of
+    :func:`pair_exponents`), the seed spread of b, of the two-segment fit's
+    early and late exponents and of the intermediate exponent, ordered by
+    viscosity."""
     groups = {}
     for r in runs:
         key = "all" if group_by == "none" else (r["viscosity"] if r["viscosity"] is not None else "unknown")
@@ -865,7 +917,7 @@ def pair_exponents(run_dirs: Sequence[str], kind: str = "mean", group_by: str = 
         spm = seed_spread([r["intermediate"].get("b") for r in rs])
         out.append(dict(viscosity=key, b=sp, b_early=sp1, b_late=sp2, b_intermediate=spm, runs=[r["run"] for r in rs]))
     out.sort(key=lambda g: (isinstance(g["viscosity"], str), g["viscosity"] if not isinstance(g["viscosity"], str) else 0))
-    return dict(kind=kind, groups=out, runs=runs)
+    return out
 
 
 THESIS_B = ((1.82e-5, 7.3e-5, 1.0, "thesis: b = 1.0 (ballistic)"), (1.28e-4, 4.418e-3, 0.5, "thesis: 0.5 early"),

@@ -265,6 +265,45 @@ def test_exponent_over_seeds(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # b against mu, both groups
 
 
+def test_exponent_merges_earlier_results(tmp_path):
+    """Issue 13.4: a sweep measured over several sessions is summarised from
+    the JSON of the earlier ones (--merge): the groups of the first
+    viscosity's seeds analysed afresh plus the second's merged from their
+    JSON equal the groups of all six analysed at once; a run analysed afresh
+    replaces its merged entry; a JSON of another reading or count is refused."""
+    times = np.concatenate([[0.0], np.geomspace(1e-3, 2e-2, 10)])
+    dirs = []
+    for mu in (1.82e-5, 6.78e-4):
+        for seed in range(3):
+            d = tmp_path / f"mu{mu}_s{seed}"
+            write_run(str(d), lambda p0, tt, s=seed: p0[None] + gaussian_displacements(p0.shape[0], tt, "diffusive",
+                                                                                     1e-3, seed=s),
+                      times, cell_width=0.005, cell_height=0.01, bottom=0.005, seed=seed)
+            _set_options(d, f"-cell_width 0.005 -fluid_viscosity {mu} -init_seed {seed}")
+            dirs.append(str(d))
+    kw = dict(kind="vector", m="1200", fit_tmin=1e-3, bootstrap=0)
+    whole = pair_exponents(dirs, **kw)
+    earlier = tmp_path / "earlier.json"
+    res = _cli("exponent", *dirs[3:], "--kind", "vector", "--m", "1200", "--fit-tmin", "1e-3", "--json", str(earlier))
+    assert res.returncode == 0, res.stderr
+    merged = pair_exponents(dirs[:3], merge=[str(earlier)], **kw)
+    assert [g["viscosity"] for g in merged["groups"]] == [1.82e-5, 6.78e-4]
+    for g, h in zip(merged["groups"], whole["groups"]):
+        assert g["b"]["values"] == pytest.approx(h["b"]["values"])
+        assert g["b_intermediate"]["n"] == h["b_intermediate"]["n"]
+    assert sum("merged_from" in r for r in merged["runs"]) == 3
+    again = pair_exponents(dirs[3:4], merge=[str(earlier)], **kw)  # seed 0 of mu 2 afresh, 1 and 2 merged
+    assert len(again["runs"]) == 3 and "merged_from" not in again["runs"][0]
+    res = _cli("exponent", "--merge", str(earlier), "--kind", "vector", "--m", "1200", "--fit-tmin", "1e-3")
+    assert res.returncode == 0 and "(from " in res.stdout and "over 3 runs" in res.stdout, res.stderr
+    with pytest.raises(ValueError, match="--kind"):
+        pair_exponents(dirs[:1], merge=[str(earlier)], **dict(kw, kind="mean"))
+    with pytest.raises(ValueError, match="m = '1200'"):
+        pair_exponents(dirs[:1], merge=[str(earlier)], **dict(kw, m="600"))
+    res = _cli("exponent")
+    assert res.returncode == 2 and "--merge" in res.stderr
+
+
 def test_cli_figures_says_which_counts_it_used(runs, tmp_path):
     """Issue 16.4: `figures --n 8000 --m 600` on a cell smaller than the
     thesis' says that 8000 is capped to the cell, that 600 is an absolute

@@ -42,8 +42,10 @@ RUNS=(
   "bulk-100kPa|runs/sweep/bulk-100kPa.opts|1.0|fig. 6.2, 6.4"
   "bulk-inf|runs/sweep/bulk-inf.opts|1.0|fig. 6.2, 6.4"
   "visc-0.0182|runs/sweep/viscosity-0.0182.opts|1.0|fig. 6.3, 6.4, 6.5 (b = 1.0)"
+  "visc-0.035|runs/sweep/viscosity-0.035.opts|1.0|beyond the thesis (its section 7): b on a finer grid of mu"
   "visc-0.073|runs/sweep/viscosity-0.073.opts|1.5|fig. 6.3, 6.4, 6.5 (b = 1.0)"
   "visc-0.128|runs/sweep/viscosity-0.128.opts|2.5|fig. 6.3, 6.4, 6.5 (b 0.5 -> 1.5)"
+  "visc-0.3|runs/sweep/viscosity-0.3.opts|4|beyond the thesis (its section 7): b on a finer grid of mu"
   "visc-0.678|runs/sweep/viscosity-0.678.opts|10|fig. 6.3, 6.4, 6.5 (b 0.5 -> 1.5)"
   "visc-4.418|runs/sweep/viscosity-4.418.opts|60|fig. 6.3, 6.4, 6.5 (b 0.5 -> 1.5)"
 )
