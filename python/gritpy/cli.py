@@ -393,6 +393,9 @@ def _add_thesis_parsers(sub):
     p.add_argument("--margin", type=float, default=2.0,
                    help="the gap zone starts this many d below the packing's bottom at release (default 2)")
     p.add_argument("--empty", type=float, default=0.1, help="empty threshold, fraction of the packing's density (default 0.1)")
+    p.add_argument("--above-floor", type=float, default=0.0, metavar="K",
+                   help="leave the bin rows within K mean diameters of the floor out of the gap zone: the pile "
+                        "of landed grains (default 0: the whole gap)")
     p.add_argument("--at", type=float, nargs="+", default=[0.005, 0.01, 0.025, 0.05],
                    help="fallen fractions of the printed table (default 0.005 0.01 0.025 0.05)")
     p.add_argument("--json", help="write the numbers to this file")
@@ -827,18 +830,27 @@ def _cmd_contrast(a):
     if a.every < 1:
         raise ValueError(f"contrast: --every must be >= 1, got {a.every}")
     r = fig_contrast(a.runs, a.output, labels=a.labels, t_end=a.t_end, every=a.every, bin_diameters=a.bin_diameters,
-                     margin_diameters=a.margin, empty=a.empty, at=a.at)
-    print(f"gap zone: below {r['margin_diameters']:g} d under the packing's bottom at release; bins of "
-          f"{r['bin_diameters']:g} d; empty: below {r['empty']:g} x the packing's density")
-    print("run | fallen fraction | t [s] | fallen grains' density / packing's: mean (10, 50, 90 %) | empty share of the gap zone | lowest grain [mm]")
+                     margin_diameters=a.margin, empty=a.empty, at=a.at, floor_diameters=a.above_floor)
+    print(f"gap zone: below {r['margin_diameters']:g} d under the packing's bottom at release"
+          + (f", above {r['floor_diameters']:g} d over the floor" if r["floor_diameters"] > 0 else "")
+          + f"; bins of {r['bin_diameters']:g} d; empty: below {r['empty']:g} x the packing's density")
+    print("run | fallen fraction | t [s] | fallen grains' density / packing's: mean (10, 50, 90 %) | "
+          "empty share of the gap zone | lowest grain [mm] | on the floor rows")
+
+    def row(label, w):
+        q = w["finger_density_q"]
+        print(f"{label} | {w['fallen_fraction']:.4f} | {w['time']:.4g} | {w['finger_density']:.3f} "
+              f"({q[0]:.2f}, {q[1]:.2f}, {q[2]:.2f}) | {w['empty_area']:.3f} | {w['lowest'] * 1e3:.2f} | "
+              f"{w['floor_fraction']:.4f}")
+
     for run in r["runs"]:
         if not run["rows"]:
             print(f"{run['label']} | the fallen fraction reaches none of --at: at most "
                   f"{max(run['fallen_fraction']):.2g}")
         for w in run["rows"]:
-            q = w["finger_density_q"]
-            print(f"{run['label']} | {w['fallen_fraction']:.4f} | {w['time']:.4g} | {w['finger_density']:.3f} "
-                  f"({q[0]:.2f}, {q[1]:.2f}, {q[2]:.2f}) | {w['empty_area']:.3f} | {w['lowest'] * 1e3:.2f}")
+            row(run["label"], w)
+        if run["arrival"] is not None:
+            row(run["label"] + " (first grain lands)", run["arrival"])
     if a.json:
         _dump(r, a.json)
     print(a.output)

@@ -692,32 +692,39 @@ def fig_compaction(run_dirs: Sequence[str], out: str, labels: Optional[Sequence[
 def fig_contrast(run_dirs: Sequence[str], out: str, labels: Optional[Sequence[str]] = None,
                  t_end: Optional[float] = None, every: int = 1, bin_diameters: float = 2.5,
                  margin_diameters: float = 2.0, empty: float = 0.1,
-                 at: Sequence[float] = (0.005, 0.01, 0.025, 0.05)) -> dict:
+                 at: Sequence[float] = (0.005, 0.01, 0.025, 0.05), floor_diameters: float = 0.0) -> dict:
     """Fig. 5.1's density contrast by number (:func:`gritpy.mixing.gap_contrast`): per run, the
     density at which the fallen grains sit (1: fingers as dense as the packing) and the empty
     share of the gap zone, both against the fallen fraction, so that runs of different speed
     (air and water/glycerol) are compared at the same stage. ``rows``: the values where the
-    fallen fraction first reaches each of ``at``."""
-    from .mixing import at_fallen_fraction, gap_contrast
+    fallen fraction first reaches each of ``at``; ``arrival``: the values when the first grain
+    lands (within 1 d of the floor), before any floor pile; ``floor_diameters``: the floor rows
+    left out of the gap zone (:func:`gritpy.mixing.gap_contrast`)."""
+    from .mixing import at_arrival, at_fallen_fraction, gap_contrast
 
     plt = _plt()
     labels = _labels(run_dirs, labels)
     fig, axes = plt.subplots(1, 2, figsize=(8, 3.4))
-    res = dict(runs=[], bin_diameters=bin_diameters, margin_diameters=margin_diameters, empty=empty)
+    res = dict(runs=[], bin_diameters=bin_diameters, margin_diameters=margin_diameters, empty=empty,
+               floor_diameters=floor_diameters)
     for d, lab in zip(run_dirs, labels):
         entries = [e for e in scan_snapshots(d) if t_end is None or e[1] <= t_end + 1e-12]
         entries = entries[:1] + entries[1::max(1, int(every))]
         c = gap_contrast([read_snapshot(p, velocity=False) for _, _, p in entries], bin_diameters=bin_diameters,
-                         margin_diameters=margin_diameters, empty=empty)
+                         margin_diameters=margin_diameters, empty=empty, floor_diameters=floor_diameters)
         f = np.asarray(c["fallen_fraction"])
         ok = f > 0
         q = np.asarray(c["finger_density_q"])
         ln, = axes[0].semilogx(f[ok], np.asarray(c["finger_density"])[ok], label=lab)
         axes[0].fill_between(f[ok], q[ok, 0], q[ok, 2], color=ln.get_color(), alpha=0.15, lw=0)
         axes[1].semilogx(f[ok], np.asarray(c["empty_area"])[ok], label=lab)
-        res["runs"].append(dict(run=d, label=lab, rows=at_fallen_fraction(c, at), **c))
+        arr = at_arrival(c)
+        if arr is not None:
+            axes[1].plot([arr["fallen_fraction"]], [arr["empty_area"]], "o", color=ln.get_color(), ms=5)
+        res["runs"].append(dict(run=d, label=lab, rows=at_fallen_fraction(c, at), arrival=arr, **c))
     axes[0].set_ylabel("fallen grains: local density / packing's (mean, 10-90 %)", fontsize=8)
     axes[1].set_ylabel(f"gap zone: area below {empty:g} x packing density", fontsize=8)
+    axes[1].set_title("o: the first grain lands", fontsize=7)
     for ax in axes:
         ax.set_xlabel("fallen fraction of the grains", fontsize=8)
         ax.legend(fontsize=6)

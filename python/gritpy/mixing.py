@@ -953,7 +953,8 @@ def packing_compaction(series, zone: float = 0.25, bin_diameters: float = 2.5, l
 # --------------------------------------------------------------------------
 # the density contrast of fingers and bubbles below the packing (thesis fig. 5.1)
 # --------------------------------------------------------------------------
-def gap_contrast(series, bin_diameters: float = 2.5, margin_diameters: float = 2.0, empty: float = 0.1) -> dict:
+def gap_contrast(series, bin_diameters: float = 2.5, margin_diameters: float = 2.0, empty: float = 0.1,
+                 floor_diameters: float = 0.0) -> dict:
     """Fig. 5.1's "density contrast between bubbles and fingers", by number, in the gap below
     the packing (the thesis: less pronounced in water/glycerol than in air, where dense fingers
     fall between empty bubbles).
@@ -962,7 +963,10 @@ def gap_contrast(series, bin_diameters: float = 2.5, margin_diameters: float = 2
     binned in squares of ``bin_diameters`` mean diameters (:func:`gritpy.stats.area_fraction`)
     and divided by the packing's density (the median of the bins above 0.3 at release). The
     gap zone is the bin rows that lie wholly below the lowest grain centre at release less
-    ``margin_diameters`` d; its grains are the *fallen* ones (none at release).
+    ``margin_diameters`` d; its grains are the *fallen* ones (none at release). With
+    ``floor_diameters`` > 0 the bin rows that reach below that height above the floor are left
+    out of the zone: the pile that grows on the floor once the first grains land would
+    otherwise count as a dense finger (the grains there are counted in ``floor_fraction``).
     Per snapshot:
 
     - ``fallen_fraction``: the fallen grains' share of all grains;
@@ -972,7 +976,9 @@ def gap_contrast(series, bin_diameters: float = 2.5, margin_diameters: float = 2
     - ``finger_density_q``: the 10, 50 and 90 % quantiles of that density over the fallen grains;
     - ``empty_area``: the share of the gap zone's bins (down to the row of the lowest fallen
       grain) below ``empty`` times the packing's density: the bubbles and the clear fluid;
-    - ``lowest``: the height of the lowest fallen grain [m].
+    - ``lowest``: the height of the lowest fallen grain [m] (above the floor rows);
+    - ``lowest_all``: the height of the lowest grain of all [m] (its arrival at the floor);
+    - ``floor_fraction``: the share of all grains in the floor rows.
     """
     from .stats import area_fraction
 
@@ -980,19 +986,26 @@ def gap_contrast(series, bin_diameters: float = 2.5, margin_diameters: float = 2
     hy = s0.cell_height / ny
     bot0 = float(np.min(np.asarray(s0.position)[:, 1]))
     cut = int(np.floor((bot0 - margin_diameters * d) / hy))  # rows 0 .. cut-1 form the gap zone
-    if cut < 1:
-        raise ValueError(f"no gap below the packing: its bottom surface is at {bot0:g} m")
+    if floor_diameters < 0:
+        raise ValueError(f"floor_diameters must be >= 0, got {floor_diameters:g}")
+    low = int(np.ceil(floor_diameters * d / hy - 1e-9))  # rows 0 .. low-1: the floor pile
+    if cut < 1 or low >= cut:
+        raise ValueError(f"no gap below the packing: its bottom surface is at {bot0:g} m, the zone would end at "
+                         f"{cut * hy:g} m and start at {low * hy:g} m (floor_diameters {floor_diameters:g})")
     out = dict(times=[], fallen_fraction=[], finger_density=[], finger_density_q=[], empty_area=[], lowest=[],
-               ref_density=ref, bin_size=b, zone_top=cut * hy, packing_bottom=bot0, empty=empty)
+               lowest_all=[], floor_fraction=[], ref_density=ref, bin_size=b, zone_top=cut * hy,
+               zone_bottom=low * hy, packing_bottom=bot0, empty=empty, diameter=d)
     for s in series:
         pos = np.asarray(s.position, dtype=np.float64)
         area = np.pi * np.asarray(s.radius, dtype=np.float64) ** 2
         rho = area_fraction(pos, s.radius, s.cell_width, s.cell_height, nx, ny) / ref
         ix = np.clip((pos[:, 0] / s.cell_width * nx).astype(np.int64), 0, nx - 1)
         iy = np.clip((pos[:, 1] / s.cell_height * ny).astype(np.int64), 0, ny - 1)
-        fallen = iy < cut
+        fallen = (iy < cut) & (iy >= low)
         out["times"].append(float(s.time))
         out["fallen_fraction"].append(float(np.count_nonzero(fallen)) / pos.shape[0])
+        out["lowest_all"].append(float(pos[:, 1].min()))
+        out["floor_fraction"].append(float(np.count_nonzero(iy < low)) / pos.shape[0])
         if not np.any(fallen):
             for k in ("finger_density", "empty_area", "lowest"):
                 out[k].append(float("nan"))
@@ -1002,7 +1015,7 @@ def gap_contrast(series, bin_diameters: float = 2.5, margin_diameters: float = 2
         w = area[fallen]
         out["finger_density"].append(float(np.sum(w * rg) / np.sum(w)))
         out["finger_density_q"].append([float(q) for q in np.quantile(rg, (0.1, 0.5, 0.9))])
-        low_row = int(iy[fallen].min())
+        low_row = int(iy[fallen].min())  # >= low
         out["empty_area"].append(float(np.mean(rho[low_row:cut] < empty)))
         out["lowest"].append(float(pos[fallen, 1].min()))
     return out
@@ -1018,8 +1031,24 @@ def at_fallen_fraction(contrast: dict, fractions: Sequence[float]) -> list:
         k = np.flatnonzero(f >= fr)
         if k.size:
             k = int(k[0])
-            rows.append(dict(fraction=float(fr), time=contrast["times"][k], fallen_fraction=float(f[k]),
-                             finger_density=contrast["finger_density"][k],
-                             finger_density_q=contrast["finger_density_q"][k],
-                             empty_area=contrast["empty_area"][k], lowest=contrast["lowest"][k]))
+            rows.append(dict(fraction=float(fr), **_contrast_row(contrast, k)))
     return rows
+
+
+def _contrast_row(contrast: dict, k: int) -> dict:
+    """Snapshot k of :func:`gap_contrast` as one row."""
+    row = dict(time=contrast["times"][k])
+    for key in ("fallen_fraction", "finger_density", "finger_density_q", "empty_area", "lowest", "floor_fraction"):
+        row[key] = contrast[key][k]
+    return row
+
+
+def at_arrival(contrast: dict, within: float = 1.0) -> Optional[dict]:
+    """The row of :func:`gap_contrast` at the first snapshot whose lowest grain is within
+    ``within`` mean grain diameters of the floor: both fluids compared at the
+    moment their first grains land, before a floor pile exists (None if never)."""
+    low = np.asarray(contrast["lowest_all"])
+    k = np.flatnonzero(low <= within * contrast["diameter"])
+    if not k.size:
+        return None
+    return _contrast_row(contrast, int(k[0]))

@@ -567,7 +567,7 @@ def test_gap_contrast_dense_finger_against_raining_grains():
     """fig. 5.1's contrast on a lattice block: 100 grains moved as one block of 2 x 2 bins into
     the gap sit at the packing's density (1) and leave 66 of the 70 bins of their rows empty;
     the same grains one per bin sit at 1/25 of it (a bin holds 25 lattice sites)"""
-    from gritpy.mixing import at_fallen_fraction, gap_contrast
+    from gritpy.mixing import at_arrival, at_fallen_fraction, gap_contrast
 
     r, W, H = 7e-5, 0.0098, 0.028  # bins of 5 d: 14 x 40, 5 lattice sites a side
     b = 10 * r
@@ -595,3 +595,19 @@ def test_gap_contrast_dense_finger_against_raining_grains():
     assert c["lowest"][1] == pytest.approx(0.0077 + r - 6 * b)
     rows = at_fallen_fraction(c, (0.01, 0.5))
     assert len(rows) == 1 and rows[0]["time"] == 1
+    # the floor rows: the block of snapshot 1 (bin rows 5-6) is a floor pile when the first
+    # 7 rows (35 d) are left out: no fallen grain, all 100 on the floor rows
+    cf = gap_contrast([_block_snapshot(p, r, t, W, H) for p, t in ((p0, 0), (p1, 1), (p2, 2))],
+                      bin_diameters=5, margin_diameters=2, empty=0.1, floor_diameters=35)
+    assert cf["zone_bottom"] == pytest.approx(7 * b)
+    assert cf["fallen_fraction"][1] == 0 and cf["floor_fraction"][1] == pytest.approx(100 / 4900)
+    assert cf["fallen_fraction"][2] == pytest.approx(2 / 4900)  # the single grains: 14 in each of rows 0-6, 2 in row 7
+    assert cf["floor_fraction"][2] == pytest.approx(98 / 4900)
+    assert cf["finger_density"][2] == pytest.approx(1 / 25, abs=1e-12)
+    assert c["lowest_all"][1] == pytest.approx(0.0077 + r - 6 * b)
+    # the first grain lands: the single grains' lowest row is at 0.5 bin = 2.5 d over the floor
+    assert at_arrival(c, within=1) is None
+    arr = at_arrival(c, within=3)
+    assert arr["time"] == 2 and arr["floor_fraction"] == 0 and arr["finger_density"] == pytest.approx(1 / 25)
+    with pytest.raises(ValueError, match="no gap"):
+        gap_contrast([_block_snapshot(p0, r, 0, W, H)], bin_diameters=5, floor_diameters=60)

@@ -181,12 +181,12 @@ figures() {
     PYTHONPATH=python $PY -m gritpy excess "${bulk[@]}" -o "$OUT/figures/excess_bulk.png" --json "$OUT/figures/excess_bulk.json"
   fi
   # fig. 5.1: the density contrast of fingers and bubbles, air against water/glycerol, compared
-  # at equal fallen fractions (the first 0.5-5 % of the grains): finished or not, since
+  # at equal fallen fractions (the first 0.5-5 % of the grains; the floor pile, 10 d, left out): finished or not, since
   # water/glycerol takes 20-60 s to settle but shows its fingers in the first 2 s
   local v
   for v in "" -strip; do
     if ls "$OUT/air$v"/snap_*.h5 > /dev/null 2>&1 && ls "$OUT/glycerol$v"/snap_*.h5 > /dev/null 2>&1; then
-      PYTHONPATH=python $PY -m gritpy contrast "$OUT/air$v" "$OUT/glycerol$v" --labels air water/glycerol \
+      PYTHONPATH=python $PY -m gritpy contrast "$OUT/air$v" "$OUT/glycerol$v" --labels air water/glycerol --above-floor 10 \
         -o "$OUT/figures/contrast$v.png" --json "$OUT/figures/contrast$v.json"
     fi
   done
