@@ -943,6 +943,16 @@ def _cmd_exponent(a):
               f" ({r['kind']}); two segments: early {g['b_early']['mean']:.3f} +- {g['b_early']['std']:.3f}, "
               f"late {g['b_late']['mean']:.3f} +- {g['b_late']['std']:.3f}; intermediate "
               f"{g['b_intermediate']['mean']:.3f} +- {g['b_intermediate']['std']:.3f}")
+    for c in r["crossings"]:
+        name = {"b_intermediate": "intermediate", "b_early": "two segments, early"}[c["key"]]
+        if c["mu"] is None:
+            print(f"{name} exponent does not cross {c['level']:g} between the viscosities with >= 2 seeds")
+            continue
+        lo = "below the range" if c["mu_lo"] is None else f"{c['mu_lo'] * 1e3:.3g}"
+        hi = "beyond the range" if c["mu_hi"] is None else f"{c['mu_hi'] * 1e3:.3g}"
+        print(f"{name} exponent crosses {c['level']:g} at mu = {c['mu'] * 1e3:.3g} mPa s (16-84 %: {lo} ... {hi} "
+              f"mPa s; between {c['bracket'][0] * 1e3:.3g} and {c['bracket'][1] * 1e3:.3g}; "
+              f"{100 * c['in_range_share']:.0f} % of the draws cross inside the range)")
     if a.output:
         from .figures import fig_exponent_vs_viscosity
 

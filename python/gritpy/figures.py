@@ -54,6 +54,7 @@ __all__ = [
     "pair_exponents",
     "merge_exponent_runs",
     "group_exponents",
+    "exponent_crossings",
     "make_figures",
 ]
 
@@ -871,7 +872,9 @@ def pair_exponents(run_dirs: Sequence[str], kind: str = "mean", group_by: str = 
                          n_pairs=a["n_pairs"], count=a["count"]["count"], broken=a["broken"][a["kind"]],
                          intermediate=a["intermediate"][a["kind"]]))
     runs = merge_exponent_runs(runs, merge, settings)
-    return dict(kind=kind, settings=settings, groups=group_exponents(runs, group_by), runs=runs)
+    groups = group_exponents(runs, group_by)
+    crossings = [c for key in ("b_intermediate", "b_early") for c in exponent_crossings(groups, key)]
+    return dict(kind=kind, settings=settings, groups=groups, crossings=crossings, runs=runs)
 
 
 def merge_exponent_runs(runs: list, merge: Sequence[str], settings: dict) -> list:
@@ -927,6 +930,51 @@ def group_exponents(runs: Sequence[dict], group_by: str = "viscosity") -> list:
     return out
 
 
+def exponent_crossings(groups: Sequence[dict], key: str = "b_intermediate", levels: Sequence[float] = (1.0, 0.5),
+                       n_draws: int = 2000, seed: int = 1) -> list:
+    """Where the seed-mean exponent ``key`` of :func:`group_exponents` crosses each of ``levels``
+    as the viscosity grows (the thesis' ballistic b = 1 and diffusive b = 0.5; its open question
+    of where the one turns into the other, §7): the first pair of neighbouring viscosities whose
+    means bracket the level, interpolated linearly in log mu.  Its uncertainty comes from
+    ``n_draws`` draws of every group mean from a normal law of its standard error (groups of one
+    seed are not used), each crossed the same way; a draw that stays above the level crosses
+    beyond the largest viscosity, one that starts below it before the smallest.  ``mu_lo`` and
+    ``mu_hi`` are the 16 and 84 % quantiles of the draws' crossings, None where that quantile lies
+    outside the measured range; ``in_range_share`` the share of draws crossing inside it.  Per
+    level a dict with mu [Pa s] (None where no pair of means brackets it), mu_lo, mu_hi, bracket."""
+    gs = [g for g in groups if not isinstance(g["viscosity"], str) and g[key]["n"] > 1
+          and np.isfinite(g[key]["mean"]) and np.isfinite(g[key]["sem"])]
+    gs.sort(key=lambda g: g["viscosity"])
+    lmu = np.log(np.array([g["viscosity"] for g in gs], dtype=float))
+    m = np.array([g[key]["mean"] for g in gs], dtype=float)
+    se = np.array([g[key]["sem"] for g in gs], dtype=float)
+
+    def cross(vals, level):
+        """(bracket index, log mu) of the first crossing; (None, +-inf) beyond the range."""
+        for i in range(len(vals) - 1):
+            a, b = vals[i] - level, vals[i + 1] - level
+            if a == 0 or a * b < 0:
+                return i, lmu[i] + (lmu[i + 1] - lmu[i]) * a / (a - b)
+        return None, (np.inf if len(vals) and vals[0] > level else -np.inf)
+
+    rng = np.random.default_rng(seed)
+    draws = m[None, :] + se[None, :] * rng.standard_normal((n_draws, m.size))
+    out = []
+    for level in levels:
+        row = dict(level=float(level), key=key, mu=None, mu_lo=None, mu_hi=None, bracket=None, in_range_share=0.0)
+        if m.size >= 2:
+            i, x = cross(m, level)
+            xs = np.array([cross(d, level)[1] for d in draws])
+            lo, hi = np.quantile(xs, (0.16, 0.84), method="inverted_cdf")  # no interpolation: xs may hold +-inf
+            row.update(mu_lo=float(np.exp(lo)) if np.isfinite(lo) else None,
+                       mu_hi=float(np.exp(hi)) if np.isfinite(hi) else None,
+                       in_range_share=float(np.mean(np.isfinite(xs))))
+            if i is not None:
+                row.update(mu=float(np.exp(x)), bracket=[float(np.exp(lmu[i])), float(np.exp(lmu[i + 1]))])
+        out.append(row)
+    return out
+
+
 THESIS_B = ((1.82e-5, 7.3e-5, 1.0, "thesis: b = 1.0 (ballistic)"), (1.28e-4, 4.418e-3, 0.5, "thesis: 0.5 early"),
             (1.28e-4, 4.418e-3, 1.5, "thesis: 1.5 late"))
 
@@ -959,6 +1007,14 @@ def fig_exponent_vs_viscosity(result: dict, out: str, title: Optional[str] = Non
     for lo, hi, b, lab in THESIS_B:
         ax.plot([lo * 1e3, hi * 1e3], [b, b], "--", color="tab:green", lw=2, alpha=0.6)
         ax.annotate(lab, (lo * 1e3, b), fontsize=7, color="tab:green", xytext=(2, 3), textcoords="offset points")
+    for c in result.get("crossings", []):
+        if c["key"] == "b_intermediate" and c["mu"] is not None:
+            lo, hi = c["mu_lo"] or c["mu"], c["mu_hi"] or c["mu"]  # open side: no bar (beyond the range)
+            ax.errorbar([c["mu"] * 1e3], [c["level"]],
+                        xerr=[[max(c["mu"] - lo, 0) * 1e3], [max(hi - c["mu"], 0) * 1e3]],
+                        fmt="x", color="tab:purple", ms=9, capsize=4, lw=1.5)
+            ax.annotate(f"b = {c['level']:g} at {c['mu'] * 1e3:.2g} mPa s", (c["mu"] * 1e3, c["level"]), fontsize=7,
+                        color="tab:purple", xytext=(4, -11), textcoords="offset points")
     ax.set_xscale("log")
     ax.set_xlabel(r"$\mu$ [mPa s]")
     ax.set_ylabel("pair-separation exponent b")

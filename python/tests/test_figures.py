@@ -304,6 +304,30 @@ def test_exponent_merges_earlier_results(tmp_path):
     assert res.returncode == 2 and "--merge" in res.stderr
 
 
+def test_exponent_crossings_interpolate_in_log_mu():
+    """The viscosity where the seed-mean exponent crosses 1 and 0.5, by linear interpolation
+    in log mu between the bracketing groups: exact on a line in log mu (1.6, 0.8, 0.4 at
+    1e-5, 1e-4, 1e-3 Pa s: 10^-4.25 and 10^-3.25); with tiny standard errors the 16-84 % band
+    closes on it, with larger ones it holds it; one-seed groups and unbracketed levels give none."""
+    from gritpy.figures import exponent_crossings
+
+    def groups(sem, n=3):
+        return [dict(viscosity=mu, b_intermediate=dict(n=n, mean=m, sem=sem))
+                for mu, m in ((1e-5, 1.6), (1e-4, 0.8), (1e-3, 0.4))]
+
+    c1, c05 = exponent_crossings(groups(1e-9))
+    assert c1["mu"] == pytest.approx(10 ** -4.25, rel=1e-9) and c1["bracket"] == pytest.approx([1e-5, 1e-4])
+    assert c05["mu"] == pytest.approx(10 ** -3.25, rel=1e-9)
+    assert c1["mu_lo"] == pytest.approx(c1["mu"], rel=1e-6) and c1["in_range_share"] == 1
+    w1, w05 = exponent_crossings(groups(0.1))
+    assert w1["mu_lo"] < w1["mu"] < w1["mu_hi"] and w05["mu_lo"] < w05["mu"] < w05["mu_hi"]
+    assert 0.5 < w05["in_range_share"] < 1  # 0.5 is 0.1 from 0.4: some draws of that point lie above it
+    wide = exponent_crossings(groups(0.3), levels=(0.5,))[0]  # the last point is often above 0.5
+    assert wide["mu"] == pytest.approx(10 ** -3.25, rel=1e-9) and wide["mu_hi"] is None
+    assert exponent_crossings(groups(0.1, n=1))[0]["mu"] is None
+    assert exponent_crossings(groups(0.1), levels=(2.0,))[0]["mu"] is None
+
+
 def test_cli_figures_says_which_counts_it_used(runs, tmp_path):
     """Issue 16.4: `figures --n 8000 --m 600` on a cell smaller than the
     thesis' says that 8000 is capped to the cell, that 600 is an absolute
