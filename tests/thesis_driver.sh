@@ -10,7 +10,10 @@ TOP=$(cd "$(dirname "$0")/.." && pwd)
 rm -rf "$WORK" && mkdir -p "$WORK"
 export GRIT OUT="$WORK/out" NP=2
 "$TOP/runs/thesis/run.sh" check | tee "$WORK/check.log"
-test "$(grep -c ' valid$' "$WORK/check.log")" -eq 20
+# every run of the list (two variants each), none invalid
+test "$(grep -c ' valid$' "$WORK/check.log")" -eq "$("$TOP/runs/thesis/run.sh" list | awk 'NR > 1 && $2 ~ /\.opts$/' | wc -l)"
+test "$(grep -c ' valid$' "$WORK/check.log")" -ge 24
+if grep -q INVALID "$WORK/check.log"; then exit 1; fi
 TINY="-cell_width 0.004 -cell_height 0.006 -grain_count 300 -init_settle_time 0.02 -dem_t_final 0.002 -out_interval 0.001"
 EXTRA="$TINY" "$TOP/runs/thesis/run.sh" run visc-0.0182-strip > "$WORK/run.log"
 grep -q "grit: done:" "$WORK/run.log"
