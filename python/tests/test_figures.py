@@ -236,11 +236,8 @@ def test_cli_sequence_settled_autocorr_spectra(runs, tmp_path):
     assert np.isfinite(sp["runs"][0]["k"]["density"]["mean"][1])
 
 
-def test_exponent_over_seeds(tmp_path):
-    """Three seeds at each of two viscosities of Brownian grains (b = 0.5):
-    runs are grouped by -fluid_viscosity, and each group's mean b is within
-    4 standard errors (from the seed spread) of 0.5; the spread is the
-    sample standard deviation of the per-run b."""
+def _brownian_seeds(tmp_path):
+    """Three seeds at each of two viscosities (0.0182, 0.678 mPa s) of Brownian grains (b = 0.5)."""
     times = np.concatenate([[0.0], np.geomspace(1e-3, 2e-2, 10)])
     dirs = []
     for mu in (1.82e-5, 6.78e-4):
@@ -251,6 +248,15 @@ def test_exponent_over_seeds(tmp_path):
                       times, cell_width=0.005, cell_height=0.01, bottom=0.005, seed=seed)
             _set_options(d, f"-cell_width 0.005 -fluid_viscosity {mu} -init_seed {seed}")
             dirs.append(str(d))
+    return dirs
+
+
+def test_exponent_over_seeds(tmp_path):
+    """Three seeds at each of two viscosities of Brownian grains (b = 0.5):
+    runs are grouped by -fluid_viscosity, and each group's mean b is within
+    4 standard errors (from the seed spread) of 0.5; the spread is the
+    sample standard deviation of the per-run b."""
+    dirs = _brownian_seeds(tmp_path)
     r = pair_exponents(dirs, kind="vector", m="1200", fit_tmin=1e-3)
     assert [g["viscosity"] for g in r["groups"]] == [1.82e-5, 6.78e-4]
     for g in r["groups"]:
@@ -271,16 +277,7 @@ def test_exponent_merges_earlier_results(tmp_path):
     viscosity's seeds analysed afresh plus the second's merged from their
     JSON equal the groups of all six analysed at once; a run analysed afresh
     replaces its merged entry; a JSON of another reading or count is refused."""
-    times = np.concatenate([[0.0], np.geomspace(1e-3, 2e-2, 10)])
-    dirs = []
-    for mu in (1.82e-5, 6.78e-4):
-        for seed in range(3):
-            d = tmp_path / f"mu{mu}_s{seed}"
-            write_run(str(d), lambda p0, tt, s=seed: p0[None] + gaussian_displacements(p0.shape[0], tt, "diffusive",
-                                                                                     1e-3, seed=s),
-                      times, cell_width=0.005, cell_height=0.01, bottom=0.005, seed=seed)
-            _set_options(d, f"-cell_width 0.005 -fluid_viscosity {mu} -init_seed {seed}")
-            dirs.append(str(d))
+    dirs = _brownian_seeds(tmp_path)
     kw = dict(kind="vector", m="1200", fit_tmin=1e-3, bootstrap=0)
     whole = pair_exponents(dirs, **kw)
     earlier = tmp_path / "earlier.json"
