@@ -28,8 +28,8 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .io import read_series, read_snapshot, scan_snapshots
-from .mixing import (THESIS_M_PAIRS, THESIS_N_EXCESS, bootstrap_exponent, excess_path_length, intermediate_exponent,
-                     fit_broken_power_law, fit_power_law, interface_roughness, layer_mixing_entropy,
+from .mixing import (THESIS_M_PAIRS, THESIS_N_EXCESS, bootstrap_exponent, excess_path_length, exponent_crossings,
+                     intermediate_exponent, fit_broken_power_law, fit_power_law, interface_roughness, layer_mixing_entropy,
                      layer_thickness, local_slope, lowest, pair_separation, scaled_count, seed_spread,
                      time_origin, viscosity_from_options)
 from .stats import autocorrelation_2d, bin_grains, dominant_wavenumber, mean_wavenumber, power_spectrum_x
@@ -54,7 +54,6 @@ __all__ = [
     "pair_exponents",
     "merge_exponent_runs",
     "group_exponents",
-    "exponent_crossings",
     "make_figures",
 ]
 
@@ -927,51 +926,6 @@ def group_exponents(runs: Sequence[dict], group_by: str = "viscosity") -> list:
         spm = seed_spread([r["intermediate"].get("b") for r in rs])
         out.append(dict(viscosity=key, b=sp, b_early=sp1, b_late=sp2, b_intermediate=spm, runs=[r["run"] for r in rs]))
     out.sort(key=lambda g: (isinstance(g["viscosity"], str), g["viscosity"] if not isinstance(g["viscosity"], str) else 0))
-    return out
-
-
-def exponent_crossings(groups: Sequence[dict], key: str = "b_intermediate", levels: Sequence[float] = (1.0, 0.5),
-                       n_draws: int = 2000, seed: int = 1) -> list:
-    """Where the seed-mean exponent ``key`` of :func:`group_exponents` crosses each of ``levels``
-    as the viscosity grows (the thesis' ballistic b = 1 and diffusive b = 0.5; its open question
-    of where the one turns into the other, §7): the first pair of neighbouring viscosities whose
-    means bracket the level, interpolated linearly in log mu.  Its uncertainty comes from
-    ``n_draws`` draws of every group mean from a normal law of its standard error (groups of one
-    seed are not used), each crossed the same way; a draw that stays above the level crosses
-    beyond the largest viscosity, one that starts below it before the smallest.  ``mu_lo`` and
-    ``mu_hi`` are the 16 and 84 % quantiles of the draws' crossings, None where that quantile lies
-    outside the measured range; ``in_range_share`` the share of draws crossing inside it.  Per
-    level a dict with mu [Pa s] (None where no pair of means brackets it), mu_lo, mu_hi, bracket."""
-    gs = [g for g in groups if not isinstance(g["viscosity"], str) and g[key]["n"] > 1
-          and np.isfinite(g[key]["mean"]) and np.isfinite(g[key]["sem"])]
-    gs.sort(key=lambda g: g["viscosity"])
-    lmu = np.log(np.array([g["viscosity"] for g in gs], dtype=float))
-    m = np.array([g[key]["mean"] for g in gs], dtype=float)
-    se = np.array([g[key]["sem"] for g in gs], dtype=float)
-
-    def cross(vals, level):
-        """(bracket index, log mu) of the first crossing; (None, +-inf) beyond the range."""
-        for i in range(len(vals) - 1):
-            a, b = vals[i] - level, vals[i + 1] - level
-            if a == 0 or a * b < 0:
-                return i, lmu[i] + (lmu[i + 1] - lmu[i]) * a / (a - b)
-        return None, (np.inf if len(vals) and vals[0] > level else -np.inf)
-
-    rng = np.random.default_rng(seed)
-    draws = m[None, :] + se[None, :] * rng.standard_normal((n_draws, m.size))
-    out = []
-    for level in levels:
-        row = dict(level=float(level), key=key, mu=None, mu_lo=None, mu_hi=None, bracket=None, in_range_share=0.0)
-        if m.size >= 2:
-            i, x = cross(m, level)
-            xs = np.array([cross(d, level)[1] for d in draws])
-            lo, hi = np.quantile(xs, (0.16, 0.84), method="inverted_cdf")  # no interpolation: xs may hold +-inf
-            row.update(mu_lo=float(np.exp(lo)) if np.isfinite(lo) else None,
-                       mu_hi=float(np.exp(hi)) if np.isfinite(hi) else None,
-                       in_range_share=float(np.mean(np.isfinite(xs))))
-            if i is not None:
-                row.update(mu=float(np.exp(x)), bracket=[float(np.exp(lmu[i])), float(np.exp(lmu[i + 1]))])
-        out.append(row)
     return out
 
 

@@ -306,7 +306,7 @@ def test_exponent_crossings_interpolate_in_log_mu():
     in log mu between the bracketing groups: exact on a line in log mu (1.6, 0.8, 0.4 at
     1e-5, 1e-4, 1e-3 Pa s: 10^-4.25 and 10^-3.25); with tiny standard errors the 16-84 % band
     closes on it, with larger ones it holds it; one-seed groups and unbracketed levels give none."""
-    from gritpy.figures import exponent_crossings
+    from gritpy.mixing import exponent_crossings
 
     def groups(sem, n=3):
         return [dict(viscosity=mu, b_intermediate=dict(n=n, mean=m, sem=sem))
