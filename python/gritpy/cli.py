@@ -835,13 +835,14 @@ def _cmd_contrast(a):
           + (f", above {r['floor_diameters']:g} d over the floor" if r["floor_diameters"] > 0 else "")
           + f"; bins of {r['bin_diameters']:g} d; empty: below {r['empty']:g} x the packing's density")
     print("run | fallen fraction | t [s] | fallen grains' density / packing's: mean (10, 50, 90 %) | "
-          "empty share of the gap zone | lowest grain [mm] | on the floor rows")
+          "empty share of the gap zone | lowest grain [mm] | on the floor rows | density wave number in the gap, "
+          "mean (peak) [rad/mm]")
 
     def row(label, w):
         q = w["finger_density_q"]
         print(f"{label} | {w['fallen_fraction']:.4f} | {w['time']:.4g} | {w['finger_density']:.3f} "
               f"({q[0]:.2f}, {q[1]:.2f}, {q[2]:.2f}) | {w['empty_area']:.3f} | {w['lowest'] * 1e3:.2f} | "
-              f"{w['floor_fraction']:.4f}")
+              f"{w['floor_fraction']:.4f} | {w['k_mean'] * 1e-3:.3g} ({w['k_dominant'] * 1e-3:.3g})")
 
     for run in r["runs"]:
         if not run["rows"]:

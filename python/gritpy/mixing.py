@@ -1024,9 +1024,13 @@ def gap_contrast(series, bin_diameters: float = 2.5, margin_diameters: float = 2
       grain) below ``empty`` times the packing's density: the bubbles and the clear fluid;
     - ``lowest``: the height of the lowest fallen grain [m] (above the floor rows);
     - ``lowest_all``: the height of the lowest grain of all [m] (its arrival at the floor);
-    - ``floor_fraction``: the share of all grains in the floor rows.
+    - ``floor_fraction``: the share of all grains in the floor rows;
+    - ``k_dominant``, ``k_mean``: the wave number of the density field in the gap [rad/m] (the
+      thesis' chapter 6 intro): the peak and the power-weighted mean (:func:`gritpy.stats.mean_wavenumber`)
+      of the x-spectrum of the area fraction, averaged over the gap zone's rows that hold a
+      fallen grain (NaN without one, or when those rows are uniform).
     """
-    from .stats import area_fraction
+    from .stats import area_fraction, dominant_wavenumber, mean_wavenumber, power_spectrum_x
 
     series, s0, d, b, nx, ny, ref = _release_bins(series, bin_diameters)
     hy = s0.cell_height / ny
@@ -1039,7 +1043,7 @@ def gap_contrast(series, bin_diameters: float = 2.5, margin_diameters: float = 2
         raise ValueError(f"no gap below the packing: its bottom surface is at {bot0:g} m, the zone would end at "
                          f"{cut * hy:g} m and start at {low * hy:g} m (floor_diameters {floor_diameters:g})")
     out = dict(times=[], fallen_fraction=[], finger_density=[], finger_density_q=[], empty_area=[], lowest=[],
-               lowest_all=[], floor_fraction=[], ref_density=ref, bin_size=b, zone_top=cut * hy,
+               lowest_all=[], floor_fraction=[], k_dominant=[], k_mean=[], ref_density=ref, bin_size=b, zone_top=cut * hy,
                zone_bottom=low * hy, packing_bottom=bot0, empty=empty, diameter=d)
     for s in series:
         pos = np.asarray(s.position, dtype=np.float64)
@@ -1053,7 +1057,7 @@ def gap_contrast(series, bin_diameters: float = 2.5, margin_diameters: float = 2
         out["lowest_all"].append(float(pos[:, 1].min()))
         out["floor_fraction"].append(float(np.count_nonzero(iy < low)) / pos.shape[0])
         if not np.any(fallen):
-            for k in ("finger_density", "empty_area", "lowest"):
+            for k in ("finger_density", "empty_area", "lowest", "k_dominant", "k_mean"):
                 out[k].append(float("nan"))
             out["finger_density_q"].append([float("nan")] * 3)
             continue
@@ -1064,6 +1068,11 @@ def gap_contrast(series, bin_diameters: float = 2.5, margin_diameters: float = 2
         low_row = int(iy[fallen].min())  # >= low
         out["empty_area"].append(float(np.mean(rho[low_row:cut] < empty)))
         out["lowest"].append(float(pos[fallen, 1].min()))
+        held = np.unique(iy[fallen])  # the gap rows with a fallen grain
+        k, P = power_spectrum_x(rho[held], s.cell_width / nx)
+        have = np.nansum(P[1:]) > 0
+        out["k_dominant"].append(dominant_wavenumber(k, P)[0] if have else float("nan"))
+        out["k_mean"].append(mean_wavenumber(k, P) if have else float("nan"))
     return out
 
 
@@ -1084,7 +1093,8 @@ def at_fallen_fraction(contrast: dict, fractions: Sequence[float]) -> list:
 def _contrast_row(contrast: dict, k: int) -> dict:
     """Snapshot k of :func:`gap_contrast` as one row."""
     row = dict(time=contrast["times"][k])
-    for key in ("fallen_fraction", "finger_density", "finger_density_q", "empty_area", "lowest", "floor_fraction"):
+    for key in ("fallen_fraction", "finger_density", "finger_density_q", "empty_area", "lowest", "floor_fraction",
+                "k_dominant", "k_mean"):
         row[key] = contrast[key][k]
     return row
 

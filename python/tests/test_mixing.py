@@ -609,5 +609,17 @@ def test_gap_contrast_dense_finger_against_raining_grains():
     assert at_arrival(c, within=1) is None
     arr = at_arrival(c, within=3)
     assert arr["time"] == 2 and arr["floor_fraction"] == 0 and arr["finger_density"] == pytest.approx(1 / 25)
+    # the density's wave number: the block's rows hold a box 2 of 14 bins wide, whose power
+    # 4 cos^2(pi m / 14) peaks at the longest wave, m = 1; columns one bin apart are the grid's
+    # shortest wave, k = pi / b, peak and mean alike
+    assert np.isnan(c["k_mean"][0])
+    assert c["k_dominant"][1] == pytest.approx(2 * np.pi / (14 * b), rel=1e-12)
+    p3 = p0.copy()
+    cols = np.flatnonzero(block)[:70]
+    p3[cols] = np.column_stack([(2 * (np.arange(70) % 7) + 0.5) * b, (np.arange(70) // 7 + 0.5) * b])
+    c3 = gap_contrast([_block_snapshot(p, r, t, W, H) for p, t in ((p0, 0), (p3, 1))], bin_diameters=5,
+                      margin_diameters=2)
+    assert c3["k_dominant"][1] == pytest.approx(np.pi / b, rel=1e-12)
+    assert c3["k_mean"][1] == pytest.approx(np.pi / b, rel=1e-12)
     with pytest.raises(ValueError, match="no gap"):
         gap_contrast([_block_snapshot(p0, r, 0, W, H)], bin_diameters=5, floor_diameters=60)

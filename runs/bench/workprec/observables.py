@@ -17,7 +17,13 @@ own packing); the first variant is the reference. Per run, from its snapshots (g
   <|r_ij(t) - r_ij(0)|> of the 600;
 * the excess path r (eq. 6.2) of the lowest grains (the thesis' 8000 of 180 000, scaled) where
   their centre of mass has dropped by 0.1 and 0.2 cm;
-* the drop of the whole packing's centre of mass at 40 ms (in d).
+* the drop of the whole packing's centre of mass at 40 ms (in d);
+* fig. 5.1's density contrast at the first landing (the first frame with a grain within 1 d of
+  the floor; gritpy contrast --above-floor 10): the median density of the fallen grains'
+  bins over the packing's and the empty share of the gap zone;
+* the wave number of the density field there (chapter 6 intro): the power-weighted mean
+  wave number of the x-spectrum of the area fraction (2.5 d bins), averaged over the gap
+  zone's rows that hold a fallen grain, at the same frame (gap_contrast's k_mean).
 
 Per variant: the mean over the seeds, the standard deviation (the run-to-run spread) and the
 standard error (with "(n of N)" where only n of the N seeds give a value: the intermediate
@@ -40,7 +46,8 @@ TOP = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.ab
 sys.path.insert(0, os.path.join(TOP, "python"))
 
 from gritpy.figures import _mixing_series, pair_analysis  # noqa: E402
-from gritpy.mixing import excess_path_length, scaled_count, seed_spread  # noqa: E402
+from gritpy.io import read_snapshot, scan_snapshots  # noqa: E402
+from gritpy.mixing import at_arrival, excess_path_length, gap_contrast, scaled_count, seed_spread  # noqa: E402
 
 DROPS = (0.1e-2, 0.2e-2)  # m, the excess path where the lowest grains' COM has dropped this far
 T_COM = 0.04  # s
@@ -79,6 +86,19 @@ def excess_at(d):
     return tuple(out)
 
 
+FLOOR_D = 10.0  # d: the floor rows left out of the gap zone (run.sh figures: --above-floor 10)
+
+
+@functools.lru_cache(maxsize=None)
+def landing(d):
+    """(median fallen density, empty share, density k_mean [rad/mm]) at the first landing."""
+    row = at_arrival(gap_contrast([read_snapshot(p, velocity=False) for _, _, p in scan_snapshots(d)],
+                                  floor_diameters=FLOOR_D))
+    if row is None:
+        return (float("nan"),) * 3
+    return row["finger_density_q"][1], row["empty_area"], 1e-3 * row["k_mean"]
+
+
 def pair_b(d, kind, m, which):
     a = pair_analysis(d, kind=kind, m=m, bootstrap=0)
     if which == "fit":
@@ -94,6 +114,9 @@ OBS = [
     ("b, pair vector, 600 grains, intermediate", lambda d: pair_b(d, "vector", 600, "intermediate")),
     ("excess r at 0.1 cm drop (cm)", lambda d: 100 * excess_at(d)[0]),
     ("excess r at 0.2 cm drop (cm)", lambda d: 100 * excess_at(d)[1]),
+    ("fallen density at landing, median (of the packing's)", lambda d: landing(d)[0]),
+    ("empty share of the gap at landing", lambda d: landing(d)[1]),
+    ("density wave number at landing, k_mean (rad/mm)", lambda d: landing(d)[2]),
 ]
 
 
