@@ -29,7 +29,10 @@ Per variant: the mean over the seeds, the standard deviation (the run-to-run spr
 standard error (with "(n of N)" where only n of the N seeds give a value: the intermediate
 exponent needs a local slope that falls after the release). A variant's observable is "within the spread" when its mean lies within one
 standard deviation of the reference seeds of the reference mean (the criterion of issue 12:
-the observables stay within the run-to-run spread of the reference).
+the observables stay within the run-to-run spread of the reference). Beside it, p: the
+two-sided p of the pooled two-sample t test of the two means. With 3 seeds each, two sets
+of one setting differ by more than one reference standard deviation about 1 time in 5, so an
+"outside" with a large p is the noise of 3 seeds; a small p (< 0.05) marks a shift.
 """
 import argparse
 import functools
@@ -120,6 +123,23 @@ OBS = [
 ]
 
 
+def p_value(r, v):
+    """Two-sided p of the difference of the variant's mean from the reference's under the
+    pooled two-sample t test (equal spreads; a one-seed variant takes the reference's spread,
+    n_r - 1 degrees of freedom): the chance that two sets of seeds of one setting differ this
+    much. NaN without a spread."""
+    from scipy.stats import t as student
+
+    if r["n"] < 2 or v["n"] < 1 or math.isnan(v["mean"]):
+        return float("nan")
+    dof = r["n"] + v["n"] - 2
+    var = ((r["n"] - 1) * r["std"] ** 2 + (v["n"] - 1) * (v["std"] ** 2 if v["n"] > 1 else 0.0)) / dof
+    se = math.sqrt(var * (1 / r["n"] + 1 / v["n"]))
+    if se == 0:
+        return 0.0 if v["mean"] != r["mean"] else 1.0
+    return float(2 * student.sf(abs(v["mean"] - r["mean"]) / se, dof))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--variant", nargs="+", action="append", required=True, metavar=("LABEL", "RUN"),
@@ -147,7 +167,9 @@ def main():
             c = f"{s['mean']:.4g} ± {s['std']:.2g}" + (f" ({s['n']} of {len(p['runs'])})" if s["n"] < len(p["runs"]) else "")
             if i > 0 and not math.isnan(ref[name]["std"]):
                 ok = abs(s["mean"] - ref[name]["mean"]) <= ref[name]["std"]
-                c += " (within)" if ok else " (**outside**)"
+                pv = p_value(ref[name], s)
+                c += (" (within" if ok else " (**outside**") + (f", p {pv:.2g})" if not math.isnan(pv) else ")")
+                s["p_value"] = pv
             cells.append(c)
         print(f"| {name} | " + " | ".join(cells) + " |")
     if a.json:
