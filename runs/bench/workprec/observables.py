@@ -24,6 +24,8 @@ own packing); the first variant is the reference. Per run, from its snapshots (g
 * the wave number of the density field there (chapter 6 intro): the power-weighted mean
   wave number of the x-spectrum of the area fraction (2.5 d bins), averaged over the gap
   zone's rows that hold a fallen grain, at the same frame (gap_contrast's k_mean).
+* the same median and empty share later, at 3.5 % of the grains fallen (past air's landing, where
+  air and water/glycerol part; runs that stop at the floor earlier give none);
 
 Per variant: the mean over the seeds, the standard deviation (the run-to-run spread) and the
 standard error (with "(n of N)" where only n of the N seeds give a value: the intermediate
@@ -50,7 +52,7 @@ sys.path.insert(0, os.path.join(TOP, "python"))
 
 from gritpy.figures import _mixing_series, pair_analysis  # noqa: E402
 from gritpy.io import read_snapshot, scan_snapshots  # noqa: E402
-from gritpy.mixing import at_arrival, excess_path_length, gap_contrast, scaled_count, seed_spread  # noqa: E402
+from gritpy.mixing import at_arrival, at_fallen_fraction, excess_path_length, gap_contrast, scaled_count, seed_spread  # noqa: E402
 
 DROPS = (0.1e-2, 0.2e-2)  # m, the excess path where the lowest grains' COM has dropped this far
 T_COM = 0.04  # s
@@ -92,14 +94,26 @@ def excess_at(d):
 FLOOR_D = 10.0  # d: the floor rows left out of the gap zone (run.sh figures: --above-floor 10)
 
 
+FALLEN = 0.035  # the stage after the landing where air and water/glycerol part (docs/thesis.md §12)
+
+
 @functools.lru_cache(maxsize=None)
+def contrast(d):
+    return gap_contrast([read_snapshot(p, velocity=False) for _, _, p in scan_snapshots(d)], floor_diameters=FLOOR_D)
+
+
 def landing(d):
     """(median fallen density, empty share, density k_mean [rad/mm]) at the first landing."""
-    row = at_arrival(gap_contrast([read_snapshot(p, velocity=False) for _, _, p in scan_snapshots(d)],
-                                  floor_diameters=FLOOR_D))
+    row = at_arrival(contrast(d))
     if row is None:
         return (float("nan"),) * 3
     return row["finger_density_q"][1], row["empty_area"], 1e-3 * row["k_mean"]
+
+
+def after_landing(d):
+    """The median fallen density and the empty share when FALLEN of the grains have fallen."""
+    rows = at_fallen_fraction(contrast(d), (FALLEN,))
+    return (rows[0]["finger_density_q"][1], rows[0]["empty_area"]) if rows else (float("nan"),) * 2
 
 
 def pair_b(d, kind, m, which):
@@ -120,6 +134,8 @@ OBS = [
     ("fallen density at landing, median (of the packing's)", lambda d: landing(d)[0]),
     ("empty share of the gap at landing", lambda d: landing(d)[1]),
     ("density wave number at landing, k_mean (rad/mm)", lambda d: landing(d)[2]),
+    (f"fallen density at {100 * FALLEN:g} % fallen, median", lambda d: after_landing(d)[0]),
+    (f"empty share of the gap at {100 * FALLEN:g} % fallen", lambda d: after_landing(d)[1]),
 ]
 
 
