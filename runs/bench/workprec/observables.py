@@ -23,9 +23,9 @@ own packing); the first variant is the reference. Per run, from its snapshots (g
   bins over the packing's and the empty share of the gap zone;
 * the wave number of the density field there (chapter 6 intro): the power-weighted mean
   wave number of the x-spectrum of the area fraction (2.5 d bins), averaged over the gap
-  zone's rows that hold a fallen grain, at the same frame (gap_contrast's k_mean).
+  zone's rows that hold a fallen grain, at the same frame (gap_contrast's k_mean);
 * the same median and empty share later, at 3.5 % of the grains fallen (past air's landing, where
-  air and water/glycerol part; runs that stop at the floor earlier give none);
+  air and water/glycerol part; runs that stop at the floor earlier give none).
 
 Per variant: the mean over the seeds, the standard deviation (the run-to-run spread) and the
 standard error (with "(n of N)" where only n of the N seeds give a value: the intermediate
