@@ -881,9 +881,10 @@ def merge_exponent_runs(runs: list, merge: Sequence[str], settings: dict) -> lis
     ``merge`` (each marked with ``merged_from``).  A run analysed afresh
     replaces a merged one of the same directory name.  The files must have
     been made with the same reading (``kind``) and, where they record them
-    (``settings``), the same count and fit settings; otherwise the exponents
-    would not be comparable and a ValueError names the difference.  Merged
-    runs must also have the fresh runs' grain count (the M of the pairs)."""
+    (``settings``), the same fit settings; otherwise the exponents would not
+    be comparable and a ValueError names the difference.  The count is
+    compared as resolved: merged runs must have the fresh runs' grain count
+    (the M of the pairs), however ``m`` was spelled."""
     fresh = {os.path.basename(os.path.normpath(r["run"])) for r in runs}
     counts = {r["count"] for r in runs}
     out = list(runs)
@@ -893,7 +894,8 @@ def merge_exponent_runs(runs: list, merge: Sequence[str], settings: dict) -> lis
         if old.get("kind") != settings["kind"]:
             raise ValueError(f"--merge {path}: made with --kind {old.get('kind')}, not {settings['kind']}")
         for key, val in (old.get("settings") or {}).items():
-            if key != "kind" and val != settings.get(key):
+            # m is compared as the count it resolves to, per run below ("auto", "600" and 600 can be one count)
+            if key not in ("kind", "m") and val != settings.get(key):
                 raise ValueError(f"--merge {path}: made with {key} = {val!r}, here {settings.get(key)!r}")
         for r in old.get("runs", []):
             name = os.path.basename(os.path.normpath(r["run"]))

@@ -276,7 +276,8 @@ def test_exponent_merges_earlier_results(tmp_path):
     the JSON of the earlier ones (--merge): the groups of the first
     viscosity's seeds analysed afresh plus the second's merged from their
     JSON equal the groups of all six analysed at once; a run analysed afresh
-    replaces its merged entry; a JSON of another reading or count is refused."""
+    replaces its merged entry; a JSON of another reading, count or fit window
+    is refused, one of the same count spelled otherwise is not."""
     dirs = _brownian_seeds(tmp_path)
     kw = dict(kind="vector", m="1200", fit_tmin=1e-3, bootstrap=0)
     whole = pair_exponents(dirs, **kw)
@@ -295,8 +296,12 @@ def test_exponent_merges_earlier_results(tmp_path):
     assert res.returncode == 0 and "(from " in res.stdout and "over 3 runs" in res.stdout, res.stderr
     with pytest.raises(ValueError, match="--kind"):
         pair_exponents(dirs[:1], merge=[str(earlier)], **dict(kw, kind="mean"))
-    with pytest.raises(ValueError, match="m = '1200'"):
+    with pytest.raises(ValueError, match="pass the same --m"):
         pair_exponents(dirs[:1], merge=[str(earlier)], **dict(kw, m="600"))
+    # the count as resolved, not as spelled: 1200 given as a number merges with "1200"
+    assert len(pair_exponents(dirs[:1], merge=[str(earlier)], **dict(kw, m=1200))["runs"]) == 4
+    with pytest.raises(ValueError, match="fit_tmin"):
+        pair_exponents(dirs[:1], merge=[str(earlier)], **dict(kw, fit_tmin=2e-3))
     res = _cli("exponent")
     assert res.returncode == 2 and "--merge" in res.stderr
 
