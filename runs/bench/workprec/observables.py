@@ -56,6 +56,8 @@ from gritpy.mixing import at_arrival, at_fallen_fraction, excess_path_length, ga
 
 DROPS = (0.1e-2, 0.2e-2)  # m, the excess path where the lowest grains' COM has dropped this far
 T_COM = 0.04  # s
+FLOOR_D = 10.0  # d: the floor rows left out of the gap zone (run.sh figures: --above-floor 10)
+FALLEN = 0.035  # the stage after the landing where air and water/glycerol part (docs/thesis.md §12)
 
 
 def snapshots(d):
@@ -89,12 +91,6 @@ def excess_at(d):
     for x in DROPS:
         out.append(float(np.interp(x, e["drop"], e["excess"])) if e["drop"][-1] >= x else float("nan"))
     return tuple(out)
-
-
-FLOOR_D = 10.0  # d: the floor rows left out of the gap zone (run.sh figures: --above-floor 10)
-
-
-FALLEN = 0.035  # the stage after the landing where air and water/glycerol part (docs/thesis.md §12)
 
 
 @functools.lru_cache(maxsize=None)
