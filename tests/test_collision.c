@@ -134,9 +134,9 @@ int main(int argc, char **argv)
   PetscFunctionBeginUser;
   PetscCall(PetscInitialize(&argc, &argv, NULL, help));
   for (PetscInt wall = 0; wall < 2; wall++) {
-    Result    r[5];
-    PetscReal spt[5] = {10, 15, 25, 50, 100}; /* 10 and 15: the time steps -dem_steps_per_contact 10, 15 that issue 12 measures on the thesis observables */
-    for (PetscInt k = 0; k < 5; k++) {
+    const PetscReal spt[] = {10, 15, 25, 50, 100}; /* 10 and 15: the time steps -dem_steps_per_contact 10, 15 that issue 12 measures on the thesis observables */
+    Result          r[PETSC_STATIC_ARRAY_LENGTH(spt)];
+    for (PetscInt k = 0; k < (PetscInt)PETSC_STATIC_ARRAY_LENGTH(spt); k++) {
       PetscCall(Collide(wall, spt[k], &r[k]));
       PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s dt = t_c/%3g: e error %+.3e (bound %.3e), contact time error %+.3e s (bound dt = %.3e s)\n", wall ? "grain-wall " : "grain-grain", (double)spt[k], (double)r[k].e, (double)r[k].ebound, (double)r[k].tc, (double)r[k].dt));
       if (PetscAbsReal(r[k].e) > r[k].ebound) fails++;
