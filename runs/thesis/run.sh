@@ -35,8 +35,9 @@ PY=/usr/bin/python3
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 # Open MPI 4 binds each mpirun's ranks to cores counted from core 0, so two runs side by side
 # (e.g. two NP=1 seeds on the 2 cores) would share core 0 and run at half speed (measured: 445
-# against 848 steps/s each, docs/performance.md). Unbound, the kernel spreads them.
-export OMPI_MCA_hwloc_base_binding_policy=${OMPI_MCA_hwloc_base_binding_policy:-none}
+# against 848 steps/s each, docs/performance.md). Unbound, the kernel spreads them. Only for
+# NP=1: a lone 2-rank run bound was ~10 % faster than unbound (median of 5 pairs, 0.82-1.14).
+if [ "$NP" -eq 1 ]; then export OMPI_MCA_hwloc_base_binding_policy=${OMPI_MCA_hwloc_base_binding_policy:-none}; fi
 
 # name | scene | upper bound of the simulated time (s) | what the thesis shows
 RUNS=(
