@@ -108,14 +108,16 @@ check() {
     for v in "" -strip; do
       n="$(field "$r" 1)$v"
       options_of "$n"
-      if "$GRIT" "${ARGS[@]}" -grit_check > "/tmp/grit-thesis-check-$$.log" 2>&1 && grep -q "the scene is valid" "/tmp/grit-thesis-check-$$.log"; then
+      # into a scratch -out_dir (the later setting wins): a run's own output in OUT/NAME would be
+      # refused as "another run's" by the output guard, and the check must not touch it
+      if "$GRIT" "${ARGS[@]}" -out_dir "/tmp/grit-thesis-check-$$/$n" -grit_check > "/tmp/grit-thesis-check-$$.log" 2>&1 && grep -q "the scene is valid" "/tmp/grit-thesis-check-$$.log"; then
         echo "runs/thesis: $n valid"
       else
         echo "runs/thesis: $n INVALID:"; tail -20 "/tmp/grit-thesis-check-$$.log"; bad=1
       fi
     done
   done
-  rm -f "/tmp/grit-thesis-check-$$.log"
+  rm -rf "/tmp/grit-thesis-check-$$.log" "/tmp/grit-thesis-check-$$"
   return $bad
 }
 
