@@ -246,35 +246,6 @@ PetscErrorCode GritContactForces(GritContact ct, const GritParams *par, PetscRea
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Elastic energy k ov^2/2 of the contacts and walls of the owned grains; a pair with a ghost
- * counts one half here (its other half is on the ghost's owner). */
-PetscErrorCode GritContactElasticEnergy(GritContact ct, const GritParams *par, PetscReal floor_y, const GritGrains *g, PetscReal *pe)
-{
-  const PetscInt   n = g->nown + g->nghost;
-  const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R];
-  PetscReal        s = 0;
-  PetscFunctionBeginUser;
-  for (PetscInt i = 0; i < g->nown; i++) {
-    PetscReal o[4];
-    GritWallOverlaps(x[i], y[i], r[i], par->W, par->H, floor_y, o);
-    for (PetscInt w = 0; w < 4; w++)
-      if (o[w] > 0) s += 0.5 * par->k * o[w] * o[w];
-  }
-  for (PetscInt p = 0; p < n; p++) {
-    const PetscInt i = ct->order[p];
-    for (PetscInt q = ct->nstart[p]; q < ct->nstart[p + 1]; q++) {
-      const PetscInt  j  = ct->nbr[q];
-      const PetscReal dx = x[i] - x[j], dy = y[i] - y[j], rs = r[i] + r[j], d2 = dx * dx + dy * dy;
-      if (d2 < rs * rs) {
-        const PetscReal ov = rs - PetscSqrtReal(d2), w = (i < g->nown && j < g->nown) ? 1 : 0.5;
-        s += w * 0.5 * par->k * ov * ov;
-      }
-    }
-  }
-  *pe = s;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
 /* The largest overlap now on this rank: grain pair (local indices i, j) or grain and wall (j = -1 - wall). */
 PetscErrorCode GritContactLargestOverlap(GritContact ct, const GritParams *par, PetscReal floor_y, const GritGrains *g, PetscReal *ov, PetscInt *bi, PetscInt *bj)
 {
@@ -299,18 +270,23 @@ PetscErrorCode GritContactLargestOverlap(GritContact ct, const GritParams *par, 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Overlaps now: the largest of the pairs and walls of the owned grains, the sum and count of the
- * pair overlaps (a pair with a ghost counts one half here, the other half on the ghost's owner). */
-PetscErrorCode GritContactOverlapSums(GritContact ct, const GritParams *par, PetscReal floor_y, const GritGrains *g, PetscReal *max, PetscReal *sum, PetscReal *npairs)
+/* Overlaps now, one pass over the walls and the contact list of the owned grains: the largest
+ * overlap (pairs and walls), the sum and count of the pair overlaps, and the elastic energy
+ * k ov^2/2 of pairs and walls. A pair with a ghost counts one half here (its other half is on
+ * the ghost's owner). */
+PetscErrorCode GritContactOverlaps(GritContact ct, const GritParams *par, PetscReal floor_y, const GritGrains *g, GritOverlapSums *os)
 {
   const PetscInt   n = g->nown + g->nghost;
   const PetscReal *x = g->re[GR_X], *y = g->re[GR_Y], *r = g->re[GR_R];
-  PetscReal        mx = 0, s = 0, c = 0;
+  PetscReal        mx = 0, s = 0, c = 0, pe = 0;
   PetscFunctionBeginUser;
   for (PetscInt i = 0; i < g->nown; i++) {
     PetscReal o[4];
     GritWallOverlaps(x[i], y[i], r[i], par->W, par->H, floor_y, o);
-    for (PetscInt w = 0; w < 4; w++) mx = PetscMax(mx, o[w]);
+    for (PetscInt w = 0; w < 4; w++) {
+      mx = PetscMax(mx, o[w]);
+      if (o[w] > 0) pe += 0.5 * par->k * o[w] * o[w];
+    }
   }
   for (PetscInt p = 0; p < n && ct->nstart; p++) {
     const PetscInt i = ct->order[p];
@@ -322,12 +298,14 @@ PetscErrorCode GritContactOverlapSums(GritContact ct, const GritParams *par, Pet
         mx = PetscMax(mx, ov);
         s += w * ov;
         c += w;
+        pe += w * 0.5 * par->k * ov * ov;
       }
     }
   }
-  *max    = mx;
-  *sum    = s;
-  *npairs = c;
+  os->max    = mx;
+  os->sum    = s;
+  os->npairs = c;
+  os->energy = pe;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -27,9 +27,14 @@ PetscErrorCode GritContactSortOwned(GritContact, GritGrains *);
 PetscErrorCode GritContactBuildList(GritContact, const GritParams *, GritGrains *, PetscReal skin);
 /* PN: also the repulsive normal force per grain into fcap (for the plate friction) */
 PetscErrorCode GritContactForces(GritContact, const GritParams *, PetscReal floor_y, PetscReal floor_v, PetscBool PN, GritGrains *);
-PetscErrorCode GritContactElasticEnergy(GritContact, const GritParams *, PetscReal floor_y, const GritGrains *, PetscReal *);
 PetscErrorCode GritContactLargestOverlap(GritContact, const GritParams *, PetscReal floor_y, const GritGrains *, PetscReal *ov, PetscInt *i, PetscInt *j); /* j < 0: wall -1-j */
-PetscErrorCode GritContactOverlapSums(GritContact, const GritParams *, PetscReal floor_y, const GritGrains *, PetscReal *max, PetscReal *sum, PetscReal *npairs); /* a pair with a ghost counts 1/2 */
+typedef struct {
+  PetscReal max;    /* the largest overlap, pairs and walls (m) */
+  PetscReal sum;    /* the sum of the pair overlaps (m); a pair with a ghost counts 1/2 */
+  PetscReal npairs; /* the number of overlapping pairs, counted alike */
+  PetscReal energy; /* the elastic energy k ov^2/2 of pairs and walls (J) */
+} GritOverlapSums;
+PetscErrorCode GritContactOverlaps(GritContact, const GritParams *, PetscReal floor_y, const GritGrains *, GritOverlapSums *);
 PetscErrorCode GritContactListBrute(GritContact, const GritGrains *, PetscReal margin, PetscInt *npairs, PetscInt *nmissing);
 PetscErrorCode GritContactDestroy(GritContact *);
 

@@ -454,11 +454,14 @@ PetscErrorCode GritDemUnbalancedForce(GritDem *dem, PetscReal *ratio)
 
 PetscErrorCode GritDemOverlapStats(GritDem *dem, PetscReal *max, PetscReal *mean)
 {
-  PetscReal loc[3], sum[2];
+  GritOverlapSums os;
+  PetscReal       sum[2];
   PetscFunctionBeginUser;
-  PetscCall(GritContactOverlapSums(dem->ct, &dem->par, dem->floor_y, &dem->gr, &loc[0], &loc[1], &loc[2]));
-  PetscCallMPI(MPIU_Allreduce(&loc[0], max, 1, MPIU_REAL, MPIU_MAX, dem->comm));
-  PetscCallMPI(MPIU_Allreduce(&loc[1], sum, 2, MPIU_REAL, MPIU_SUM, dem->comm));
+  PetscCall(GritContactOverlaps(dem->ct, &dem->par, dem->floor_y, &dem->gr, &os));
+  sum[0] = os.sum;
+  sum[1] = os.npairs;
+  PetscCallMPI(MPIU_Allreduce(&os.max, max, 1, MPIU_REAL, MPIU_MAX, dem->comm));
+  PetscCallMPI(MPIU_Allreduce(MPI_IN_PLACE, sum, 2, MPIU_REAL, MPIU_SUM, dem->comm));
   *mean = sum[1] > 0 ? sum[0] / sum[1] : 0;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -477,11 +480,12 @@ PetscErrorCode GritDemEnergy(GritDem *dem, PetscReal *en)
 {
   const GritGrains *g    = &dem->gr;
   const PetscReal   gfac = dem->par.g * (1 - dem->par.rho_f / dem->par.rho_m);
-  PetscReal         s = 0, pe;
+  PetscReal         s = 0;
+  GritOverlapSums   os;
   PetscFunctionBeginUser;
   for (PetscInt i = 0; i < g->nown; i++) s += 0.5 * g->re[GR_M][i] * (PetscSqr(g->re[GR_VX][i]) + PetscSqr(g->re[GR_VY][i])) + g->re[GR_M][i] * gfac * g->re[GR_Y][i];
-  PetscCall(GritContactElasticEnergy(dem->ct, &dem->par, dem->floor_y, g, &pe));
-  s += pe;
+  PetscCall(GritContactOverlaps(dem->ct, &dem->par, dem->floor_y, g, &os));
+  s += os.energy;
   PetscCallMPI(MPIU_Allreduce(&s, en, 1, MPIU_REAL, MPIU_SUM, dem->comm));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
