@@ -148,9 +148,11 @@ run_one() {
   steps=$(echo "$last" | sed -n 's/.*done: \([0-9]*\) steps.*/\1/p')
   t=$(echo "$last" | sed -n 's/.* t = \([^ ]*\) s;.*/\1/p')
   if [ $rc -eq 0 ] && [ -n "$last" ]; then
-    if echo "$this" | grep -q "grit: stop: the grains have come to rest"; then how=settled
-    elif echo "$this" | grep -q "grit: stop: the lowest grain"; then how="at the floor (-stop_floor_distance)"
-    elif echo "$this" | grep -q "grit: stop:"; then how="stopped by a -stop_ criterion"
+    # here-strings, not "echo | grep -q": grep -q leaves at its first match, and under pipefail the
+    # SIGPIPE of an echo still writing a long log (a 2.4e6-step run's) made the test false
+    if grep -q "grit: stop: the grains have come to rest" <<<"$this"; then how=settled
+    elif grep -q "grit: stop: the lowest grain" <<<"$this"; then how="at the floor (-stop_floor_distance)"
+    elif grep -q "grit: stop:" <<<"$this"; then how="stopped by a -stop_ criterion"
     else how="reached T_MAX"; fi
     log "$name" end $((t1 - t0)) "$steps" "$t" "$how"
     date -u +%FT%TZ > "$dir/done"

@@ -25,7 +25,11 @@ own packing); the first variant is the reference. Per run, from its snapshots (g
   wave number of the x-spectrum of the area fraction (2.5 d bins), averaged over the gap
   zone's rows that hold a fallen grain, at the same frame (gap_contrast's k_mean);
 * the same median and empty share later, at 3.5 % of the grains fallen (past air's landing, where
-  air and water/glycerol part; runs that stop at the floor earlier give none).
+  air and water/glycerol part; runs that stop at the floor earlier give none);
+* that median averaged over the stage from 1 to 2.5 % fallen (every frame in it; runs that do
+  not reach 2.5 % give none), so that one observable of the stage after the landing uses every
+  frame of it, not one (added 2026-12-25 for the 0.5 cm water/glycerol strip, whose reference
+  seeds stop at the floor with 2.8-6.1 % fallen and, at 2.5 % fallen, have medians 0.40-0.85).
 
 Per variant: the mean over the seeds, the standard deviation (the run-to-run spread) and the
 standard error (with "(n of N)" where only n of the N seeds give a value: the intermediate
@@ -58,6 +62,7 @@ DROPS = (0.1e-2, 0.2e-2)  # m, the excess path where the lowest grains' COM has 
 T_COM = 0.04  # s
 FLOOR_D = 10.0  # d: the floor rows left out of the gap zone (run.sh figures: --above-floor 10)
 FALLEN = 0.035  # the stage after the landing where air and water/glycerol part (docs/thesis.md §12)
+STAGE = (0.01, 0.025)  # the fallen fractions over which the fallen density's median is averaged
 
 
 def snapshots(d):
@@ -112,6 +117,17 @@ def after_landing(d):
     return (rows[0]["finger_density_q"][1], rows[0]["empty_area"]) if rows else (float("nan"),) * 2
 
 
+def stage_density(d):
+    """The fallen grains' median density (of the packing's), averaged over the frames whose fallen
+    fraction lies in STAGE; NaN if the run does not reach its end."""
+    c = contrast(d)
+    f = np.asarray(c["fallen_fraction"])
+    if not f.size or f.max() < STAGE[1]:
+        return float("nan")
+    k = np.flatnonzero((f >= STAGE[0]) & (f <= STAGE[1]))
+    return float(np.mean([c["finger_density_q"][i][1] for i in k])) if k.size else float("nan")
+
+
 def pair_b(d, kind, m, which):
     a = pair_analysis(d, kind=kind, m=m, bootstrap=0)
     if which == "fit":
@@ -132,6 +148,7 @@ OBS = [
     ("density wave number at landing, k_mean (rad/mm)", lambda d: landing(d)[2]),
     (f"fallen density at {100 * FALLEN:g} % fallen, median", lambda d: after_landing(d)[0]),
     (f"empty share of the gap at {100 * FALLEN:g} % fallen", lambda d: after_landing(d)[1]),
+    (f"fallen density over {100 * STAGE[0]:g}-{100 * STAGE[1]:g} % fallen, mean of the medians", stage_density),
 ]
 
 
