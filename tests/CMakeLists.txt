@@ -22,7 +22,7 @@ grit_test(test_janssen)
 add_test(NAME janssen COMMAND test_janssen)
 
 foreach(case parallel migration roundtrip packing pack badoptions fluid_parallel compressible scenes cache restart restart_compressible crash signals guards diskfull
-             ownership damage largegrains validation stop viscous_friction)
+             ownership damage largegrains validation stop viscous_friction assembly)
   add_test(NAME ${case} COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/grit_cases.py ${case}
            --grit $<TARGET_FILE:grit> --mpiexec ${MPIEXEC_EXECUTABLE} --workdir ${CMAKE_CURRENT_BINARY_DIR}/work)
 endforeach()

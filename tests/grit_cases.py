@@ -1118,6 +1118,35 @@ def case_stop(args):
     assert r.returncode != 0 and "-stop_floor_distance" in r.stdout and "at once" in r.stdout, r.stdout[-2000:]
 
 
+def case_assembly(args):
+    """The pressure operator written straight into its AIJ arrays (-pressure_direct_assembly, the
+    default) is the matrix MatSetValuesStencil assembles, bit for bit: the coupled run (REL) with
+    the 5-point operator (mu = 2.26e-3 Pa s, explicit coupling) and with the coupled 9-point one
+    (mu = 1 Pa s, every solve implicit), each on 1 rank and on 2 ranks (2x1: rows with entries in
+    the off-diagonal block), direct against MatSetValuesStencil on the same ranks: tolerance 0."""
+    base = os.path.join(args.workdir, "assembly")
+    shutil.rmtree(base, ignore_errors=True)
+    for tag, extra in (("five", []), ("coupled", ["-fluid_viscosity", "1", "-fluid_coupling", "implicit"])):
+        for n in (1, 2):
+            d = {}
+            for mode in ("true", "false"):
+                d[mode] = f"{base}/{tag}-r{n}-{mode}"
+                p = run(args, n, rel_opts(base, 400) + extra + ["-pressure_direct_assembly", mode, "-out_dir", d[mode],
+                                                                "-da_processors_x", str(n), "-da_processors_y", "1"])
+                op = "coupled operator mapped" if tag == "coupled" else "5-point operator mapped"
+                want = "assembly: MatSetValuesStencil" if mode == "false" else "assembly: direct into the AIJ arrays"
+                line = next((l for l in p.stdout.splitlines() if "assembly:" in l), "")
+                assert want in line and (mode == "false" or op in line), f"{tag}, {n} rank(s), -pressure_direct_assembly {mode}: the view says '{line.strip()}', not '{want}' ({op})"
+                if tag == "coupled":
+                    assert "implicit coupling" in p.stdout, p.stdout[-3000:]
+            a, b = snaps(d["true"]), snaps(d["false"])
+            assert len(a) == len(b) > 2, (a, b)
+            for fa, fb in zip(a, b):
+                w = snap_diff(fa, fb)
+                assert all(v == 0 for v in w.values()), f"{tag}, {n} rank(s): {os.path.basename(fa)} differs: {w}"
+            print(f"assembly: {tag} operator, {n} rank(s): direct and MatSetValuesStencil give {len(a)} bit-identical snapshots")
+
+
 def case_viscous_friction(args):
     """A packing held by plate friction in a very viscous fluid (runs/glycerol-small.opts at
     mu = 100 and 1000 Pa s, every solve implicit, drag time 1e-4 ... 1e-5 dt) barely moves:
@@ -1169,7 +1198,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("case", choices=["parallel", "migration", "roundtrip", "packing", "pack", "badoptions", "fluid_parallel", "compressible", "scenes", "cache",
                                      "restart", "restart_compressible", "crash", "signals", "guards", "diskfull",
-                                     "ownership", "damage", "largegrains", "validation", "stop", "viscous_friction"])
+                                     "ownership", "damage", "largegrains", "validation", "stop", "viscous_friction", "assembly"])
     ap.add_argument("--grit", required=True)
     ap.add_argument("--mpiexec", default="mpiexec")
     ap.add_argument("--workdir", default="test-work")

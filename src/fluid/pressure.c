@@ -47,6 +47,8 @@ struct _n_GritPressure {
   PetscInt     mg_levels; /* > 0 when the PC is geometric MG */
   PetscInt     mg_max_coarse;
   PetscInt     halvings; /* times (n-1) halves on this decomposition */
+  PetscBool    direct;   /* assemble by writing into the AIJ value arrays through slot5/slot9 */
+  PetscInt    *slot5, *slot9; /* per owned node and stencil slot, where A5's/A9's entry sits (SlotMapCreate) */
 };
 
 static PetscLogEvent GP_Assemble, GP_SetUp, GP_Solve;
@@ -56,6 +58,7 @@ static const GritOption PressureOpts[] = {
   {"-reuse_pc", GRIT_OPT_INT, O(reuse_n), 0, 1, NULL, 1, INFINITY, 0, "-", "Rebuild the preconditioner only every N coefficient updates, reuse it in between", NULL, NULL},
   {"-warm_start", GRIT_OPT_BOOL, O(warm), 0, 1, NULL, 0, 0, 0, "-", "Use the previous pressure as the initial guess", NULL, NULL},
   {"-scale", GRIT_OPT_BOOL, O(scale), 0, 1, NULL, 0, 0, 0, "-", "Store A and f divided by the mean of c = kappa/mu, so matrix entries are O(hy/hx)", NULL, NULL},
+  {"-direct_assembly", GRIT_OPT_BOOL, O(direct), 0, 1, NULL, 0, 0, 0, "-", "Write the operator's entries straight into its AIJ arrays through a map built once (false: MatSetValuesStencil per row; the same matrix bit for bit)", NULL, NULL},
   {"-mg_max_coarse", GRIT_OPT_INT, O(mg_max_coarse), 0, 2500, NULL, 4, INFINITY, 0, "nodes", "Geometric MG with automatic levels: largest coarse grid accepted", NULL, NULL},
 };
 #undef O
@@ -361,6 +364,69 @@ PetscErrorCode GritPressureCreate(DM da, PetscReal hx, PetscReal hy, GritPressur
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+#define NOSLOT PETSC_MIN_INT
+
+/* Where each entry of A sits in its AIJ value arrays: for the owned node (i,j) (local row
+ * r = (j - ys) xm + (i - xs)) and its stencil slot s = 3 (dj + 1) + (di + 1), slot[9 r + s] is
+ * o >= 0 for the diagonal block's a[o], -(1 + o) for the off-diagonal block's, or NOSLOT where
+ * A's pattern (DMCreateMatrix: the DMDA stencil inside the cell) has no entry. Built from A's
+ * assembled row structure, so a direct write lands exactly where MatSetValuesStencil would.
+ * NULL (the caller assembles with MatSetValuesStencil) for a matrix type other than AIJ. */
+static PetscErrorCode SlotMapCreate(DM da, Mat A, PetscInt **slot)
+{
+  Mat                    Ad = A, Ao = NULL;
+  const PetscInt        *garray = NULL, *ia, *ja, *ib = NULL, *jb = NULL;
+  PetscInt               n, no, rstart, rend, cstart, cend, xs, ys, xm, ym, gxs, gys, gxm, gym, Mx, My, *sl;
+  PetscBool              mpi, seq, done;
+  ISLocalToGlobalMapping ltog;
+  PetscFunctionBeginUser;
+  *slot = NULL;
+  PetscCall(PetscObjectTypeCompare((PetscObject)A, MATMPIAIJ, &mpi));
+  PetscCall(PetscObjectTypeCompare((PetscObject)A, MATSEQAIJ, &seq));
+  if (!mpi && !seq) PetscFunctionReturn(PETSC_SUCCESS);
+  if (mpi) PetscCall(MatMPIAIJGetSeqAIJ(A, &Ad, &Ao, &garray));
+  PetscCall(MatGetRowIJ(Ad, 0, PETSC_FALSE, PETSC_FALSE, &n, &ia, &ja, &done));
+  PetscCheck(done, PETSC_COMM_SELF, PETSC_ERR_PLIB, "MatGetRowIJ of the pressure operator failed");
+  if (Ao) {
+    PetscCall(MatGetRowIJ(Ao, 0, PETSC_FALSE, PETSC_FALSE, &no, &ib, &jb, &done));
+    PetscCheck(done && no == n, PETSC_COMM_SELF, PETSC_ERR_PLIB, "MatGetRowIJ of the pressure operator's off-diagonal block failed");
+  }
+  PetscCall(MatGetOwnershipRange(A, &rstart, &rend));
+  PetscCall(MatGetOwnershipRangeColumn(A, &cstart, &cend));
+  PetscCall(DMGetLocalToGlobalMapping(da, &ltog));
+  PetscCall(DMDAGetInfo(da, NULL, &Mx, &My, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL));
+  PetscCall(DMDAGetCorners(da, &xs, &ys, NULL, &xm, &ym, NULL));
+  PetscCall(DMDAGetGhostCorners(da, &gxs, &gys, NULL, &gxm, &gym, NULL));
+  PetscCheck(n == xm * ym && rend - rstart == n, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Pressure operator rows (%" PetscInt_FMT ") do not match the DMDA's owned nodes (%" PetscInt_FMT ")", n, xm * ym);
+  PetscCall(PetscMalloc1(9 * n, &sl));
+  for (PetscInt j = ys; j < ys + ym; j++) {
+    for (PetscInt i = xs; i < xs + xm; i++) {
+      const PetscInt r = (j - ys) * xm + (i - xs);
+      for (PetscInt s = 0; s < 9; s++) {
+        const PetscInt ii = i + s % 3 - 1, jj = j + s / 3 - 1;
+        PetscInt       loc, gc, o = NOSLOT;
+        sl[9 * r + s] = NOSLOT;
+        if (ii < 0 || ii >= Mx || jj < 0 || jj >= My) continue;
+        loc = (jj - gys) * gxm + (ii - gxs);
+        PetscCall(ISLocalToGlobalMappingApply(ltog, 1, &loc, &gc));
+        if (gc < 0) continue;
+        if (gc >= cstart && gc < cend) {
+          for (PetscInt k = ia[r]; k < ia[r + 1]; k++)
+            if (ja[k] == gc - cstart) o = k;
+        } else if (Ao) {
+          for (PetscInt k = ib[r]; k < ib[r + 1]; k++)
+            if (garray[jb[k]] == gc) o = -(1 + k);
+        }
+        sl[9 * r + s] = o;
+      }
+    }
+  }
+  PetscCall(MatRestoreRowIJ(Ad, 0, PETSC_FALSE, PETSC_FALSE, &n, &ia, &ja, &done));
+  if (Ao) PetscCall(MatRestoreRowIJ(Ao, 0, PETSC_FALSE, PETSC_FALSE, &no, &ib, &jb, &done));
+  *slot = sl;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* A = the 5-point FV operator of c, plus with coupling the rows g (GRIT_PRESSURE_NCOUPLING values
  * per node: the node's own coefficient and those of its neighbours E, W, N, S, NE, NW, SE, SW;
  * rows that sum to zero and a symmetric matrix, as the caller's grain operator is). */
@@ -371,7 +437,9 @@ static PetscErrorCode Assemble(GritPressure P, Vec c, Vec g)
   PetscReal      cmin, csum, ih;
   PetscInt       xs, ys, xm, ym, imin;
   const PetscInt Mx = P->Mx, My = P->My;
-  Mat            A = g ? P->A9 : P->A5;
+  Mat            A = g ? P->A9 : P->A5, Ad = NULL, Ao = NULL;
+  PetscInt     **slotp = g ? &P->slot9 : &P->slot5;
+  PetscScalar   *ad = NULL, *ao = NULL;
   PetscFunctionBeginUser;
   PetscCall(VecMin(c, &imin, &cmin));
   PetscCheck(cmin > 0 && !PetscIsInfOrNanReal(cmin), P->comm, PETSC_ERR_ARG_OUTOFRANGE, "Coefficient kappa/mu = %g m^2/(Pa s) at node %" PetscInt_FMT " (global index) is out of range: allowed > 0", (double)cmin, imin);
@@ -398,6 +466,15 @@ static PetscErrorCode Assemble(GritPressure P, Vec c, Vec g)
   PetscCall(DMDAVecGetArray(P->da, cl, &ca));
   if (g) PetscCall(DMDAVecGetArrayDOFRead(P->dag, g, &ga));
   PetscCall(DMDAGetCorners(P->da, &xs, &ys, NULL, &xm, &ym, NULL));
+  if (P->direct && !*slotp) PetscCall(SlotMapCreate(g ? P->da9 : P->da, A, slotp));
+  if (P->direct && *slotp) {
+    PetscBool mpi;
+    PetscCall(PetscObjectTypeCompare((PetscObject)A, MATMPIAIJ, &mpi));
+    if (mpi) PetscCall(MatMPIAIJGetSeqAIJ(A, &Ad, &Ao, NULL));
+    else Ad = A;
+    PetscCall(MatSeqAIJGetArray(Ad, &ad));
+    if (Ao) PetscCall(MatSeqAIJGetArray(Ao, &ao));
+  }
   for (PetscInt j = ys; j < ys + ym; j++) {
     const PetscReal wy = GritEdgeFactor(j, My);
     for (PetscInt i = xs; i < xs + xm; i++) {
@@ -450,8 +527,21 @@ static PetscErrorCode Assemble(GritPressure P, Vec c, Vec g)
           v[m] += gr[1 + k] * ih;
         }
       }
-      PetscCall(MatSetValuesStencil(A, 1, &row, n, col, v, INSERT_VALUES));
+      if (ad) { /* the entries MatSetValuesStencil would insert, written where they sit */
+        const PetscInt *sr = *slotp + 9 * ((j - ys) * xm + (i - xs));
+        for (PetscInt m = 0; m < n; m++) {
+          const PetscInt o = sr[3 * (col[m].j - j + 1) + (col[m].i - i + 1)];
+          PetscCheck(o != NOSLOT, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Pressure operator: no entry for node (%" PetscInt_FMT ",%" PetscInt_FMT ") in row (%" PetscInt_FMT ",%" PetscInt_FMT ")", col[m].i, col[m].j, i, j);
+          if (o >= 0) ad[o] = v[m];
+          else ao[-1 - o] = v[m];
+        }
+      } else PetscCall(MatSetValuesStencil(A, 1, &row, n, col, v, INSERT_VALUES));
     }
+  }
+  if (ad) {
+    PetscCall(MatSeqAIJRestoreArray(Ad, &ad));
+    if (Ao) PetscCall(MatSeqAIJRestoreArray(Ao, &ao));
+    PetscCall(PetscObjectStateIncrease((PetscObject)A)); /* as MatSetValues does: the operator changed */
   }
   if (g) PetscCall(DMDAVecRestoreArrayDOFRead(P->dag, g, &ga));
   PetscCall(DMDAVecRestoreArray(P->da, cl, &ca));
@@ -624,6 +714,8 @@ PetscErrorCode GritPressureView(GritPressure P, PetscViewer v)
     PetscCall(PetscViewerASCIIPushTab(v));
     PetscCall(PetscViewerASCIIPrintf(v, "operator: FV 5-point, harmonic face coefficients, no-flux edges, constant null space; stored / %g m^2/(Pa s)%s\n", (double)P->cscale, P->scale ? " (mean of c)" : " (unscaled)"));
     PetscCall(PetscViewerASCIIPrintf(v, "preconditioner rebuilt every %" PetscInt_FMT " coefficient update(s); warm start %s\n", P->reuse_n, P->warm ? "on" : "off"));
+    if (P->direct) PetscCall(PetscViewerASCIIPrintf(v, "assembly: direct into the AIJ arrays (5-point operator %s, coupled operator %s; MatSetValuesStencil for other matrix types)\n", P->slot5 ? "mapped" : "not assembled yet", P->slot9 ? "mapped" : P->A9 ? "not assembled yet" : "not used yet"));
+    else PetscCall(PetscViewerASCIIPrintf(v, "assembly: MatSetValuesStencil\n"));
     if (P->mg_levels) PetscCall(PetscViewerASCIIPrintf(v, "geometric MG: %" PetscInt_FMT " levels, coarse grid %" PetscInt_FMT " x %" PetscInt_FMT "\n", P->mg_levels, (P->Mx - 1) / ((PetscInt)1 << (P->mg_levels - 1)) + 1, (P->My - 1) / ((PetscInt)1 << (P->mg_levels - 1)) + 1));
     PetscCall(PetscViewerASCIIPrintf(v, "coefficient updates %" PetscInt_FMT ", preconditioner builds %" PetscInt_FMT ", solves %" PetscInt_FMT "; last solve %" PetscInt_FMT " its; mean warm-start residual ||b - A p0||/||b|| %g\n", P->ncoef, P->nsetups, P->nsolves, P->its, (double)(P->nsolves ? P->r0sum / P->nsolves : 0)));
     PetscCall(KSPView(P->ksp, v));
@@ -640,6 +732,8 @@ PetscErrorCode GritPressureDestroy(GritPressure *P)
   PetscCall(MatNullSpaceDestroy(&(*P)->nsp));
   PetscCall(MatDestroy(&(*P)->A5));
   PetscCall(MatDestroy(&(*P)->A9));
+  PetscCall(PetscFree((*P)->slot5));
+  PetscCall(PetscFree((*P)->slot9));
   PetscCall(VecDestroy(&(*P)->g));
   PetscCall(VecDestroy(&(*P)->gbuild));
   PetscCall(DMDestroy(&(*P)->da9));
