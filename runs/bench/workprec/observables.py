@@ -31,6 +31,11 @@ own packing); the first variant is the reference. Per run, from its snapshots (g
   frame of it, not one (added 2026-12-25 for the 0.5 cm water/glycerol strip, whose reference
   seeds stop at the floor with 2.8-6.1 % fallen and, at 2.5 % fallen, have medians 0.40-0.85).
 
+A run directory that is gone (a finished campaign's snapshots are not kept) may be named if
+--prior gives a JSON this script wrote with that run in it: its values are taken from there
+(runs are bit-identical on any machine and rank count, so a rerun would give the same numbers),
+the table says how many came from it, and observables the prior did not have are missing.
+
 Per variant: the mean over the seeds, the standard deviation (the run-to-run spread) and the
 standard error (with "(n of N)" where only n of the N seeds give a value: the intermediate
 exponent needs a local slope that falls after the release). A variant's observable is "within the spread" when its mean lies within one
@@ -174,19 +179,36 @@ def main():
     ap.add_argument("--variant", nargs="+", action="append", required=True, metavar=("LABEL", "RUN"),
                     help="a label and the run directories of its seeds (repeat; the first is the reference)")
     ap.add_argument("--json", help="write the per-run values and the table to this file")
+    ap.add_argument("--prior", action="append", default=[], metavar="JSON",
+                    help="an earlier --json of this script: the values of runs whose snapshots are gone (repeat)")
     a = ap.parse_args()
+    prior = {}
+    for fn in a.prior:
+        with open(fn) as fh:
+            for p in json.load(fh):
+                for i, d in enumerate(p["runs"]):
+                    prior[os.path.normpath(d)] = {k: x[i] for k, x in p["values"].items()}
     for v in a.variant:
         if len(v) < 2:
             ap.error(f"--variant {v[0]}: give the run directories of its seeds after the label")
         for d in v[1:]:
-            if not snapshots(d):
-                ap.error(f"--variant {v[0]}: {d} holds no snapshots")
+            if not snapshots(d) and os.path.normpath(d) not in prior:
+                ap.error(f"--variant {v[0]}: {d} holds no snapshots and no --prior has its values")
     per = []
     for v in a.variant:
-        vals = {name: [f(d) for d in v[1:]] for name, f in OBS}
-        per.append(dict(label=v[0], runs=v[1:], values=vals, stats={k: seed_spread(x) for k, x in vals.items()}))
+        old = [d for d in v[1:] if not snapshots(d)]
+        vals = {name: [f(d) if snapshots(d) else prior[os.path.normpath(d)].get(name, float("nan"))
+                       for d in v[1:]] for name, f in OBS}
+        per.append(dict(label=v[0], runs=v[1:], from_prior=old, values=vals,
+                        stats={k: seed_spread(x) for k, x in vals.items()}))
+        if old:
+            print(f"{v[0]}: {len(old)} of {len(v) - 1} runs from --prior: {' '.join(old)}", file=sys.stderr)
     ref = per[0]["stats"]
-    head = "| observable | " + " | ".join(f"{p['label']} ({len(p['runs'])} seeds): mean ± std" for p in per) + " |"
+    def seeds(p):
+        k = len(p["from_prior"])
+        return f"{len(p['runs'])} seeds" + (f", {k} from --prior" if k else "")
+
+    head = "| observable | " + " | ".join(f"{p['label']} ({seeds(p)}): mean ± std" for p in per) + " |"
     print(head)
     print("|---" * (len(per) + 1) + "|")
     for name, _ in OBS:
