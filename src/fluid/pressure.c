@@ -466,7 +466,10 @@ static PetscErrorCode Assemble(GritPressure P, Vec c, Vec g)
   PetscCall(DMDAVecGetArray(P->da, cl, &ca));
   if (g) PetscCall(DMDAVecGetArrayDOFRead(P->dag, g, &ga));
   PetscCall(DMDAGetCorners(P->da, &xs, &ys, NULL, &xm, &ym, NULL));
-  if (P->direct && !*slotp) PetscCall(SlotMapCreate(g ? P->da9 : P->da, A, slotp));
+  if (P->direct && !*slotp) {
+    PetscCall(SlotMapCreate(g ? P->da9 : P->da, A, slotp));
+    if (!*slotp) P->direct = PETSC_FALSE; /* not AIJ: MatSetValuesStencil from now on, without asking again */
+  }
   if (P->direct && *slotp) {
     PetscBool mpi;
     PetscCall(PetscObjectTypeCompare((PetscObject)A, MATMPIAIJ, &mpi));

@@ -197,7 +197,7 @@ def main():
     per = []
     for v in a.variant:
         old = [d for d in v[1:] if not snapshots(d)]
-        vals = {name: [f(d) if snapshots(d) else prior[os.path.normpath(d)].get(name, float("nan"))
+        vals = {name: [prior[os.path.normpath(d)].get(name, float("nan")) if d in old else f(d)
                        for d in v[1:]] for name, f in OBS}
         per.append(dict(label=v[0], runs=v[1:], from_prior=old, values=vals,
                         stats={k: seed_spread(x) for k, x in vals.items()}))
