@@ -51,7 +51,8 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
 {
   const GritDomain *dom = fl->dom;
   const GritGrains *g   = &dem->gr;
-  PetscScalar    ***a;
+  PetscScalar      *a;
+  PetscReal         nf = 0; /* (w - w) summed over the grains: 0 unless a predicted velocity is Inf or NaN */
   PetscInt          gxs, gys, gxm, gym;
   const PetscReal   ihx = 1 / dom->hx, ihy = 1 / dom->hy, h = fl->h, rsmin = fl->rs_min, rsmax = fl->rs_max;
   const PetscReal   cpd = fl->plate_drag ? 12 * fl->mu / (fl->h * fl->h) : 0, rhof = fl->added_mass ? fl->rho_f : 0;
@@ -61,7 +62,7 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
   PetscFunctionBeginUser;
   PetscCall(VecSet(fl->Gloc, 0));
   PetscCall(DMDAGetGhostCorners(fl->daf, &gxs, &gys, NULL, &gxm, &gym, NULL));
-  PetscCall(DMDAVecGetArrayDOF(fl->daf, fl->Gloc, &a));
+  PetscCall(VecGetArray(fl->Gloc, &a)); /* node (i, j) at a + GF_NF ((j - gys) gxm + i - gxs) */
   for (PetscInt p = 0; p < g->nown; p++) {
     PetscInt        i, j;
     PetscReal       tx, ty, wvx = vx[p], wvy = vy[p], rp = 0, gs = 1; /* gs: the weight of the grain's rate of change of the deposited area (1/rs at the grain when implicit) */
@@ -121,9 +122,10 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
       const PetscReal w[4]  = {(1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty};
       /* gradients of the weights: the rate of change of the deposited area is sum S v . grad s */
       const PetscReal wx[4] = {-(1 - ty) * ihx, (1 - ty) * ihx, -ty * ihx, ty * ihx}, wy[4] = {-(1 - tx) * ihy, -tx * ihy, (1 - tx) * ihy, tx * ihy};
-      const PetscInt  ii[4] = {i, i + 1, i, i + 1}, jj[4] = {j, j, j + 1, j + 1};
+      PetscScalar    *na = a + GF_NF * ((j - gys) * gxm + (i - gxs)), *nb = na + GF_NF, *nc = na + GF_NF * gxm, *nd = nc + GF_NF;
+      PetscScalar    *nn[4] = {na, nb, nc, nd}; /* a = (i, j), b = (i+1, j), c = (i, j+1), d = (i+1, j+1) */
       for (PetscInt k = 0; k < 4; k++) {
-        PetscScalar *n = a[jj[k]][ii[k]];
+        PetscScalar *n = nn[k];
         n[GF_RS] += w[k] * S;  /* solid area, converted below */
         n[GF_KMU] += w[k] * V; /* weight of the velocity average, converted below */
         n[GF_UX] += w[k] * V * vx[p];
@@ -138,10 +140,8 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
       if (IMP) { /* the grain's element of the response operator, into the rows of its four nodes */
         const PetscReal fs = fl->f3d * S * rp * gs;
         PetscReal       M[4][4];
-        PetscScalar    *na = a[j][i], *nb = a[j][i + 1], *nc = a[j + 1][i], *nd = a[j + 1][i + 1];
         for (PetscInt k = 0; k < 4; k++)
           for (PetscInt l = k; l < 4; l++) M[k][l] = M[l][k] = fs * (wx[k] * wx[l] + wy[k] * wy[l]);
-        /* a = (i, j), b = (i+1, j), c = (i, j+1), d = (i+1, j+1) */
         na[GF_GC] += M[0][0], na[GF_GE] += M[0][1], na[GF_GN] += M[0][2], na[GF_GNE] += M[0][3];
         nb[GF_GC] += M[1][1], nb[GF_GW] += M[1][0], nb[GF_GNW] += M[1][2], nb[GF_GN] += M[1][3];
         nc[GF_GC] += M[2][2], nc[GF_GE] += M[2][3], nc[GF_GS] += M[2][0], nc[GF_GSE] += M[2][1];
@@ -151,9 +151,16 @@ static inline __attribute__((always_inline)) PetscErrorCode DepositKernel(GritFl
     tot[0] += S;
     tot[1] += V * vx[p];
     tot[2] += V * vy[p];
-    PetscCheck(!PetscIsInfOrNanReal(wvx) && !PetscIsInfOrNanReal(wvy), PETSC_COMM_SELF, PETSC_ERR_FP, "Grain %" PetscInt_FMT " has a NaN or Inf velocity (%g, %g) m/s", g->in[GI_ID][p], (double)wvx, (double)wvy);
+    nf += (wvx - wvx) + (wvy - wvy);
   }
-  PetscCall(DMDAVecRestoreArrayDOF(fl->daf, fl->Gloc, &a));
+  PetscCall(VecRestoreArray(fl->Gloc, &a));
+  if (PetscUnlikely(nf != 0)) { /* NaN or Inf somewhere: name the first grain whose velocity is not finite */
+    PetscInt bad = -1;
+    for (PetscInt p = 0; p < g->nown && bad < 0; p++)
+      if (PetscIsInfOrNanReal(vx[p]) || PetscIsInfOrNanReal(vy[p])) bad = p;
+    PetscCheck(bad < 0, PETSC_COMM_SELF, PETSC_ERR_FP, "Grain %" PetscInt_FMT " has a NaN or Inf velocity (%g, %g) m/s", g->in[GI_ID][bad], (double)vx[bad], (double)vy[bad]);
+    SETERRQ(PETSC_COMM_SELF, PETSC_ERR_FP, "The coupling's predicted velocity of a grain is NaN or Inf (its velocity and forces were finite at the deposition)");
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
