@@ -422,6 +422,8 @@ def _add_thesis_parsers(sub):
     p.add_argument("--intervals", type=float, nargs="+",
                    help="intervals [s] of the interval panel (default: every frame, 1 ms, 20 ms, 2/5/10 x output)")
     p.add_argument("--every", type=int, default=1, help="read every k-th snapshot")
+    p.add_argument("--at-drop", type=float, nargs="+", metavar="CM",
+                   help="also print and store r where the centre-of-mass drop first reaches these values [cm]")
     p.add_argument("--json", help="write the numbers to this file")
 
     p = sub.add_parser("pairs", help="thesis fig 6.5: pair separation, fits and local slopes",
@@ -862,13 +864,16 @@ def _cmd_excess(a):
     from .figures import _dump, fig_excess_path
 
     r = fig_excess_path(a.runs, a.output, n=a.n, labels=a.labels, frame_interval=a.frame_interval,
-                        intervals=a.intervals, every=a.every)
+                        intervals=a.intervals, every=a.every, at_drop=[c / 100 for c in a.at_drop or []])
     for run in r["runs"]:
         print(run["count_text"])
         if run["interval_note"]:
             print(f"note: {run['interval_note']}")
         print(f"{run['label']}: every {run['interval'] * 1e3:.3g} ms, drop {run['final_drop'] * 1e3:.4g} mm, "
-              f"excess {run['final_excess'] * 1e3:.4g} mm")
+              f"excess {run['final_excess'] * 1e3:.4g} mm (largest drop {run['max_drop'] * 1e3:.4g} mm)")
+        for x in run.get("at_drop", []):
+            r_txt = "not reached" if x["excess"] is None else f"r = {x['excess'] * 100:.4g} cm"
+            print(f"  at drop {x['at'] * 100:.4g} cm: {r_txt}")
         for s in run.get("interval_study", []):
             print(f"  interval {s['interval'] * 1e3:.3g} ms ({s['frames']} frames, to t = {s['final_time']:.4g} s): "
                   f"drop {s['final_drop'] * 1e3:.4g} mm, excess {s['final_excess'] * 1e3:.4g} mm")

@@ -28,7 +28,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .io import read_series, read_snapshot, scan_snapshots
-from .mixing import (THESIS_M_PAIRS, THESIS_N_EXCESS, bootstrap_exponent, excess_path_length, exponent_crossings,
+from .mixing import (THESIS_M_PAIRS, THESIS_N_EXCESS, bootstrap_exponent, excess_at_drop, excess_path_length, exponent_crossings,
                      intermediate_exponent, fit_broken_power_law, fit_power_law, interface_roughness, layer_mixing_entropy,
                      layer_thickness, local_slope, lowest, pair_separation, scaled_count, seed_spread,
                      time_origin, viscosity_from_options)
@@ -596,7 +596,7 @@ def default_intervals(times) -> list:
 
 def fig_excess_path(run_dirs: Sequence[str], out: str, n=None, labels: Optional[Sequence[str]] = None,
                     frame_interval="camera", intervals: Optional[Sequence[float]] = None,
-                    every: int = 1) -> dict:
+                    every: int = 1, at_drop: Optional[Sequence[float]] = None) -> dict:
     """Fig. 6.4: excess path length r against the centre-of-mass drop
     Delta r_c of the N lowest grains (eq. 6.2), one curve per run, with the
     path summed over frames ``frame_interval`` apart (default 'camera':
@@ -605,7 +605,8 @@ def fig_excess_path(run_dirs: Sequence[str], out: str, n=None, labels: Optional[
     default the thesis' 8000 of 180 000).  A second panel shows, for the
     first run, r(Delta r_c) for several frame intervals (``intervals``,
     default :func:`default_intervals`): eq. 6.2 depends on the interval.
-    Returns counts, finals and the interval study."""
+    ``at_drop``: Delta r_c values [m] at which r is also returned (:func:`gritpy.mixing.excess_at_drop`).
+    Returns counts, finals, r at those drops, the largest drop and the interval study."""
     plt = _plt()
     labels = _labels(run_dirs, labels)
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
@@ -619,7 +620,10 @@ def fig_excess_path(run_dirs: Sequence[str], out: str, n=None, labels: Optional[
         axes[0].plot(ex["drop"] * 100, ex["excess"] * 100, label=lab)
         info = dict(run=d, label=lab, count=cn.as_dict(), count_text=cn.describe("excess path"),
                     interval=ex["interval"], interval_note=ex["interval_note"], frames=int(ex["frames"].size),
-                    final_drop=float(ex["drop"][-1]), final_excess=float(ex["excess"][-1]))
+                    final_drop=float(ex["drop"][-1]), final_excess=float(ex["excess"][-1]),
+                    max_drop=float(ex["drop"].max()))
+        if at_drop:
+            info["at_drop"] = excess_at_drop(ex["drop"], ex["excess"], at_drop)
         if i == 0:
             ivs = default_intervals(ser.times) if intervals is None else list(intervals)
             study = excess_interval_study(ser, cn.count, ivs)

@@ -331,6 +331,25 @@ def excess_path_length(series, positions=None, n: int = 8000, radius=None, weigh
                 interval=interval, interval_note=note)
 
 
+def excess_at_drop(drop, excess, at: Sequence[float]) -> list:
+    """r where the drop Delta r_c first reaches each value of ``at`` (the units of ``drop``),
+    interpolated linearly between the two frames around the crossing; None where the drop never
+    gets there. The first crossing counts: a layer that swings back (the 1 kPa scene) is read on
+    its way down. Returns one dict per value: at, excess, time index of the crossing frame."""
+    drop, excess = np.asarray(drop, dtype=np.float64), np.asarray(excess, dtype=np.float64)
+    out = []
+    for a in at:
+        k = int(np.argmax(drop >= a)) if drop.size and drop.max() >= a else -1
+        if k < 0:
+            out.append(dict(at=float(a), excess=None, frame=None))
+        elif k == 0 or drop[k] == drop[k - 1]:
+            out.append(dict(at=float(a), excess=float(excess[k]), frame=k))
+        else:
+            w = (a - drop[k - 1]) / (drop[k] - drop[k - 1])
+            out.append(dict(at=float(a), excess=float(excess[k - 1] + w * (excess[k] - excess[k - 1])), frame=k))
+    return out
+
+
 def excess_path_vs_interval(series, intervals: Sequence[float], positions=None, n: int = 8000,
                             radius=None, weighted: bool = True):
     """r(Delta r_c) of eq. 6.2 for several frame intervals [s].

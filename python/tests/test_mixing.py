@@ -623,3 +623,16 @@ def test_gap_contrast_dense_finger_against_raining_grains():
     assert c3["k_mean"][1] == pytest.approx(np.pi / b, rel=1e-12)
     with pytest.raises(ValueError, match="no gap"):
         gap_contrast([_block_snapshot(p0, r, 0, W, H)], bin_diameters=5, floor_diameters=60)
+
+
+def test_excess_at_drop_interpolates_the_first_crossing():
+    """r at given drops: linear between the frames around the first crossing, so a layer that
+    swings back is read on its way down; None where the drop never gets there."""
+    from gritpy.mixing import excess_at_drop
+    drop = np.array([0.0, 1.0, 2.0, 1.5, 3.0])      # down, back (the swing), down again
+    excess = np.array([0.0, 0.1, 0.3, 0.8, 1.0])
+    got = excess_at_drop(drop, excess, [0.5, 1.75, 2.5, 4.0])
+    assert got[0]["excess"] == pytest.approx(0.05) and got[0]["frame"] == 1
+    assert got[1]["excess"] == pytest.approx(0.25) and got[1]["frame"] == 2    # not the swing's 1.75 at frame 3
+    assert got[2]["excess"] == pytest.approx(0.8 + 0.2 * 2 / 3) and got[2]["frame"] == 4     # between 1.5 (0.8) and 3.0 (1.0)
+    assert got[3]["excess"] is None and got[3]["frame"] is None
