@@ -26,7 +26,6 @@ import re
 import shutil
 import subprocess
 import sys
-import time
 
 TOP = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_rmaps_base_oversubscribe="1")
@@ -55,13 +54,12 @@ T_NEEDED = [
 
 
 def run(cmd, log):
-    t0 = time.time()
     p = subprocess.run(cmd, env=ENV, cwd=TOP, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     with open(log, "w") as f:
         f.write(p.stdout)
     if p.returncode:
         sys.exit(f"{' '.join(cmd)}: failed (exit {p.returncode}); its output in {log}:\n{p.stdout[-3000:]}")
-    return p.stdout, time.time() - t0
+    return p.stdout
 
 
 def main():
@@ -88,10 +86,10 @@ def main():
         common = [a.grit, "-options_file", scene, "-init_cache_dir", a.cache, "-out_interval", "0", "-out_overwrite",
                   "-grit_monitor_every", "100000000"] + (STRIP if a.variant == "strip" else []) + extra.split() + a.extra.split()
         # the packing alone (0 steps), so that its wall time is its own; a cached one is read back
-        out, wall = run(mpi + common + ["-out_dir", os.path.join(d, "pack"), "-dem_max_steps", "0"], os.path.join(d, "pack.log"))
+        out = run(mpi + common + ["-out_dir", os.path.join(d, "pack"), "-dem_max_steps", "0"], os.path.join(d, "pack.log"))
         m = re.search(r"settled (\d+) grains \(([^)]*)\) in [^(]*\((\d+) steps, ([0-9.]+) s wall\)", out)
         pack = {"method": m.group(2), "steps": int(m.group(3)), "wall_s": float(m.group(4))} if m else None
-        out, wall = run(mpi + common + ["-out_dir", os.path.join(d, "run"), "-dem_max_steps", str(a.steps),
+        out = run(mpi + common + ["-out_dir", os.path.join(d, "run"), "-dem_max_steps", str(a.steps),
                                         "-grit_timing_warmup", str(a.steps // 3)], os.path.join(d, "run.log"))
         dt = float(re.search(r"Time step ([0-9.eE+-]+) s", out).group(1))
         grains = int(re.search(r"Grains: N (\d+)", out).group(1))
